@@ -11,10 +11,10 @@
 //! its lags; it sends untagged BSMs. It does not yield at merges by gap
 //! acceptance: the virtual humans that do yield set its pace.
 //!
-//! Latency on loopback is dominated by Nagle's algorithm: the MQTT clients
-//! (and rumqttd) do not set TCP_NODELAY, so a step's burst of BSMs waits
-//! ~40 ms for a delayed ACK; with it set (client and `set_tcp_nodelay true`
-//! in mosquitto) the end-to-end p50 is below 1 ms.
+//! Latency on loopback: without TCP_NODELAY each forwarded PUBLISH would
+//! wait for the peer's delayed ACK (~40 ms); the MQTT clients set it, the
+//! embedded broker's connections get it from its listener
+//! (`transport::EmbeddedBroker`), and mosquitto needs `set_tcp_nodelay true`.
 
 mod car;
 mod config;

@@ -1,6 +1,7 @@
 //! The embedded MQTT broker (rumqttd) for bench runs on one machine.
 
 use crate::error::TransportError;
+use crate::listener_nodelay;
 use std::collections::HashMap;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::time::{Duration, Instant};
@@ -43,6 +44,16 @@ impl EmbeddedBroker {
         let target = connectable(addr);
         loop {
             if TcpStream::connect_timeout(&target, Duration::from_millis(200)).is_ok() {
+                // Before any client connects, so every connection inherits it.
+                match listener_nodelay::set_on_listener(addr) {
+                    Ok(0) => {
+                        tracing::warn!(%addr, "embedded broker's listener not found: Nagle stays on")
+                    }
+                    Ok(_) => {}
+                    Err(error) => {
+                        tracing::warn!(%error, %addr, "TCP_NODELAY on the embedded broker")
+                    }
+                }
                 tracing::info!(%addr, "embedded MQTT broker up");
                 return Ok(EmbeddedBroker { addr: target });
             }
@@ -108,5 +119,28 @@ fn config_for(addr: SocketAddr) -> rumqttd::Config {
         },
         v4: Some(HashMap::from([("1".to_string(), server)])),
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_broker_accepts_connections_with_nodelay() {
+        let broker = EmbeddedBroker::start("127.0.0.1:0".parse().unwrap()).unwrap();
+        let _client = TcpStream::connect(broker.addr()).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        // The listener and at least the connection just made (the broker
+        // accepts it on its own thread).
+        let sockets = loop {
+            let s = listener_nodelay::nodelay_of_sockets_at(broker.addr());
+            if s.len() >= 2 || Instant::now() > deadline {
+                break s;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        assert!(sockets.len() >= 2, "{sockets:?}");
+        assert!(sockets.iter().all(|&on| on), "{sockets:?}");
     }
 }

@@ -21,6 +21,7 @@ mod broker;
 mod error;
 mod framing;
 mod latest_queue;
+mod listener_nodelay;
 mod log_limit;
 mod mqtt_link;
 mod mqtt_url;
