@@ -2,7 +2,8 @@
 //! synthetic virtual vehicles each send one BSM per 100 ms step (encoded
 //! fresh every step) from a bridge-side client through the broker to a
 //! car-side client, for a given number of wall seconds; measured: BSMs per
-//! second through the broker, drops, publish → receive latency.
+//! second through the broker, drops, publish → receive latency. Each
+//! vehicle sends at its own phase in the step (the step is cut in slices).
 
 use super::latency::{HopLatency, LatencyMs};
 use anyhow::Context;
@@ -15,6 +16,11 @@ use transport::{topics, MqttLink, MqttOptions, MqttUrl};
 
 /// Steps per second (the BSM rate).
 const RATE_HZ: u32 = 10;
+/// A step's BSMs go out in this many slices spread over the step, each
+/// vehicle in its own slice every step: real vehicles' 10 Hz BSMs are not
+/// synchronised, and one burst of N frames per step would measure the
+/// burst's queueing, not the loop's latency.
+const SLICES_PER_STEP: u32 = 50;
 /// Vehicles per publishing client.
 const VEHICLES_PER_SENDER: usize = 2_500;
 
@@ -162,29 +168,36 @@ pub async fn run(
         })
         .collect();
     let period = Duration::from_millis(1000 / u64::from(RATE_HZ));
+    let slice = period / SLICES_PER_STEP;
     let started = Instant::now();
     let mut encode = HopLatency::default();
     let (mut steps, mut late_steps, mut sent) = (0u64, 0u64, 0u64);
     let bar = indicatif::ProgressBar::new(duration_s.ceil() as u64);
     while started.elapsed().as_secs_f64() < duration_s {
-        let due = started + period * steps as u32;
-        tokio::time::sleep_until(due.into()).await;
-        let step_started = Instant::now();
-        let unix_ms = now_unix_ms();
-        let frames: Vec<Vec<u8>> = (0..vehicles)
-            .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok())
-            .collect();
-        encode.record_us(step_started.elapsed().as_micros() as u64);
-        for (i, (frame, topic)) in frames.into_iter().zip(&topics_of).enumerate() {
-            if let Ok(mut p) = pending.lock() {
-                p.insert(frame.clone(), Instant::now());
-            }
-            if tx[i % senders].publish(topic.clone(), frame) {
-                sent += 1;
+        let step_due = started + period * steps as u32;
+        let mut step_encode = Duration::ZERO;
+        for j in 0..SLICES_PER_STEP {
+            tokio::time::sleep_until((step_due + slice * j).into()).await;
+            // This slice's vehicles: each vehicle keeps its phase in the step.
+            let encode_started = Instant::now();
+            let unix_ms = now_unix_ms();
+            let frames: Vec<(usize, Vec<u8>)> = (j as usize..vehicles)
+                .step_by(SLICES_PER_STEP as usize)
+                .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok().map(|f| (i, f)))
+                .collect();
+            step_encode += encode_started.elapsed();
+            for (i, frame) in frames {
+                if let Ok(mut p) = pending.lock() {
+                    p.insert(frame.clone(), Instant::now());
+                }
+                if tx[i % senders].publish(topics_of[i].clone(), frame) {
+                    sent += 1;
+                }
             }
         }
+        encode.record_us(step_encode.as_micros() as u64);
         steps += 1;
-        if step_started.elapsed() > period {
+        if step_due.elapsed() > period {
             late_steps += 1;
         }
         bar.set_position(started.elapsed().as_secs());
