@@ -5,22 +5,16 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Simulated seconds of each run in the tests: a step costs ~45 ms of wall
-/// time (the loopback MQTT latency, see the bench report), so a debug-build
-/// test affords ~40 s per run. The car starts 20 m before the on-ramp's
-/// control zone and crosses that zone (the first of three) in both runs;
-/// the whole corridor needs 120-160 s (`vrbridge bench` defaults).
-pub const TEST_DURATION_S: &str = "40";
+/// Simulated seconds of each run in the tests: the whole 1500 m route
+/// (the car needs about 125 s under the VD controller and 160 s as a human),
+/// so the car crosses all three zones in both runs.
+pub const TEST_DURATION_S: &str = "200";
 
-/// The tests' bench config: the shipped one with the car starting closer.
+/// The tests' bench config: the shipped one.
 pub fn test_config(out: &Path) -> PathBuf {
-    let shipped =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml")).unwrap();
-    let text = shipped.replace("start_m = 0.0", "start_m = 130.0");
-    assert_ne!(text, shipped, "bench.toml has `start_m = 0.0`");
     std::fs::create_dir_all(out).unwrap();
     let path = out.join("bench-test.toml");
-    std::fs::write(&path, text).unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml"), &path).unwrap();
     path
 }
 
@@ -76,6 +70,66 @@ pub fn recorded_frames(out: &Path) -> u64 {
     n
 }
 
+/// The car's own BSMs in the recording, in order: (secMark ms unwrapped
+/// over minute boundaries, speed m/s).
+pub fn car_bsms(out: &Path, temporary_id: [u8; 4]) -> Vec<(f64, f64)> {
+    let bytes = std::fs::read(out.join("recording.pcapng")).expect("recording.pcapng");
+    let format = recordings::detect(Some("recording.pcapng"), &bytes).expect("a known format");
+    let mut bsms: Vec<(f64, f64)> = Vec::new();
+    for record in recordings::read(format, &bytes) {
+        let record = record.expect("a readable record");
+        for found in recordings::frames_of(&record) {
+            let found = found.expect("a J2735 frame");
+            let bsm = j2735::Bsm::decode(&record.payload[found.frame_range]).expect("a BSM");
+            if bsm.temporary_id == temporary_id {
+                let ms = f64::from(bsm.sec_mark_ms.expect("secMark"));
+                bsms.push((ms, bsm.speed_mps.expect("speed")));
+            }
+        }
+    }
+    // secMark counts milliseconds within the minute: unwrap it.
+    let mut minutes_ms = 0.0;
+    let mut previous_raw = f64::NEG_INFINITY;
+    for b in &mut bsms {
+        let raw = b.0;
+        if raw + 30_000.0 < previous_raw {
+            minutes_ms += 60_000.0;
+        }
+        previous_raw = raw;
+        b.0 = raw + minutes_ms;
+    }
+    bsms
+}
+
+/// When a car starting at distance 0 with `start_speed_mps` one step before
+/// its first BSM crosses each distance of `marks_m`, from its BSMs' speeds
+/// (trapezoids between consecutive BSMs), seconds since its first BSM.
+pub fn crossing_times_s(
+    bsms: &[(f64, f64)],
+    start_speed_mps: f64,
+    step_s: f64,
+    marks_m: &[f64],
+) -> Vec<Option<f64>> {
+    let t0_ms = bsms.first().map_or(0.0, |b| b.0);
+    let mut points = vec![(-step_s, start_speed_mps)];
+    points.extend(bsms.iter().map(|(ms, v)| ((ms - t0_ms) / 1000.0, *v)));
+    marks_m
+        .iter()
+        .map(|&mark| {
+            let mut d = 0.0;
+            for w in points.windows(2) {
+                let ((ta, va), (tb, vb)) = (w[0], w[1]);
+                let step_m = 0.5 * (va + vb) * (tb - ta);
+                if step_m > 0.0 && d + step_m >= mark {
+                    return Some(ta + (tb - ta) * (mark - d) / step_m);
+                }
+                d += step_m;
+            }
+            None
+        })
+        .collect()
+}
+
 /// `v[path...]` as f64, panicking with the path when absent.
 pub fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
     let mut cur = v;
@@ -118,13 +172,23 @@ pub fn check_run(out: &Path, stdout: &str) {
             }
         }
     }
-    // Reachable in the test's run: the on-ramp zone, in both runs.
+    // The car crosses all three zones and the whole corridor in both runs.
     for run in ["baseline", "optimal"] {
-        let t = num(&s, &["car", run, "travel_time_s", "on_ramp"]);
-        assert!(t > 3.0 && t < 40.0, "car.{run} on-ramp travel time {t}");
-        let m = num(&s, &["car", run, "mpge", "on_ramp"]);
-        assert!(m > 0.0, "car.{run} on-ramp MPGe {m}");
+        assert_eq!(
+            s["runs"][run]["car_finished"].as_bool(),
+            Some(true),
+            "{run}: the car did not reach the end of the route"
+        );
+        for zone in ["on_ramp", "srz", "roundabout"] {
+            let t = num(&s, &["car", run, "travel_time_s", zone]);
+            assert!(t > 3.0 && t < 60.0, "car.{run} {zone} travel time {t}");
+            let m = num(&s, &["car", run, "mpge", zone]);
+            assert!(m > 0.0, "car.{run} {zone} MPGe {m}");
+        }
+        let t = num(&s, &["car", run, "travel_time_s", "corridor"]);
+        assert!(t > 80.0 && t < 200.0, "car.{run} corridor travel time {t}");
     }
+    check_against_recording(out, &s);
     let p50 = num(&s, &["latency_ms", "end_to_end", "p50"]);
     let p99 = num(&s, &["latency_ms", "end_to_end", "p99"]);
     let max = num(&s, &["latency_ms", "end_to_end", "max"]);
@@ -146,4 +210,54 @@ pub fn check_run(out: &Path, stdout: &str) {
         assert!(applied + 1 >= ego, "{run}: {applied} applied of {ego}");
     }
     assert!(s["collisions"].is_u64());
+}
+
+/// The car's travel times in the summary agree with its own BSMs in the
+/// recording: integrating the recorded speeds over the recorded secMarks
+/// finds the zone crossings, and so the same travel times.
+fn check_against_recording(out: &Path, s: &serde_json::Value) {
+    let scenario = sim_adapter::Scenario::mcity_corridor();
+    let config =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml")).unwrap();
+    assert!(config.contains("temporary_id = [0xCA, 0xFE, 0x00, 0x01]"));
+    assert!(config.contains("start_m = 0.0") && config.contains("start_speed_mps = 12.0"));
+    let bsms = car_bsms(out, [0xCA, 0xFE, 0x00, 0x01]);
+    let baseline_n = num(
+        s,
+        &["runs", "baseline", "messages", "car_to_bridge", "sent"],
+    ) as usize;
+    let optimal_n = num(s, &["runs", "optimal", "messages", "car_to_bridge", "sent"]) as usize;
+    assert_eq!(
+        bsms.len(),
+        baseline_n + optimal_n,
+        "the car's BSMs in the recording"
+    );
+    let (baseline, optimal) = bsms.split_at(baseline_n);
+    let mut marks = Vec::new();
+    for z in &scenario.zones {
+        marks.push(z.merging_zone_start_m - z.control_zone_length_m);
+        marks.push(z.merging_zone_start_m + z.merging_zone_length_m);
+    }
+    for (run, bsms) in [("baseline", baseline), ("optimal", optimal)] {
+        let at = crossing_times_s(bsms, 12.0, scenario.step_s, &marks);
+        for (k, zone) in ["on_ramp", "srz", "roundabout"].iter().enumerate() {
+            let (Some(entry), Some(exit)) = (at[2 * k], at[2 * k + 1]) else {
+                panic!("{run}: the recording does not show the car crossing {zone}");
+            };
+            let reported = num(s, &["car", run, "travel_time_s", zone]);
+            assert!(
+                (exit - entry - reported).abs() < 0.1,
+                "{run} {zone}: {reported} s in the summary, {} s from the recording",
+                exit - entry
+            );
+        }
+        // One BSM per step while on the route.
+        let reported = num(s, &["car", run, "travel_time_s", "corridor"]);
+        let recorded = bsms.len() as f64 * scenario.step_s;
+        assert!(
+            (recorded - reported).abs() < 0.3,
+            "{run}: corridor {reported} s in the summary, {} BSMs in the recording",
+            bsms.len()
+        );
+    }
 }
