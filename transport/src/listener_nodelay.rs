@@ -38,8 +38,10 @@ pub fn set_on_listener(addr: SocketAddr) -> std::io::Result<usize> {
         if local.as_socket() != Some(addr) {
             continue;
         }
-        socket.set_tcp_nodelay(true)?;
-        set += 1;
+        // A socket closed meanwhile (EBADF) is no longer ours to set.
+        if socket.set_tcp_nodelay(true).is_ok() {
+            set += 1;
+        }
     }
     Ok(set)
 }

@@ -86,6 +86,12 @@ pub struct UdpRx {
 /// Largest UDP payload over IPv4.
 const MAX_UDP_PAYLOAD: usize = 65_507;
 
+/// Receive buffer asked for: a bridge sends a step's BSMs of thousands of
+/// vehicles within milliseconds, and the kernel's default (~208 KiB, about
+/// 270 small datagrams) overflows when the receiver is descheduled for a
+/// moment. The kernel caps it at `net.core.rmem_max`.
+const RECEIVE_BUFFER_BYTES: usize = 4 << 20;
+
 impl UdpRx {
     /// Binds `addr`. `allow` lists the sender IPs accepted (empty = any);
     /// datagrams longer than `max_datagram_bytes` are dropped.
@@ -95,6 +101,10 @@ impl UdpRx {
         max_datagram_bytes: usize,
     ) -> std::io::Result<UdpRx> {
         let socket = UdpSocket::bind(addr).await?;
+        let buffer = socket2::SockRef::from(&socket);
+        if let Err(error) = buffer.set_recv_buffer_size(RECEIVE_BUFFER_BYTES) {
+            tracing::warn!(%error, "could not enlarge the UDP receive buffer");
+        }
         let max_datagram_bytes = max_datagram_bytes.clamp(1, MAX_UDP_PAYLOAD);
         if allow.is_empty() {
             tracing::info!(listen = %socket.local_addr()?, "accepting UDP from any sender (empty allow-list)");
@@ -116,6 +126,11 @@ impl UdpRx {
     /// The address bound.
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
         self.socket.local_addr()
+    }
+
+    /// The socket's receive buffer as the kernel sized it, bytes.
+    pub fn receive_buffer_bytes(&self) -> std::io::Result<usize> {
+        socket2::SockRef::from(&self.socket).recv_buffer_size()
     }
 
     /// The next datagram, sorted into frames or a drop. Never fails: socket
