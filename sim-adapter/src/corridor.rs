@@ -178,14 +178,7 @@ impl Corridor {
         }
         for v in &mut self.vehicles {
             if v.driver == Driver::Human {
-                v.noise = W99Noise {
-                    perception: if v.v_mps > 0.0 {
-                        v.rng.next_f64() - 0.5
-                    } else {
-                        0.5
-                    },
-                    accel_mps2: v.rng.next_f64(),
-                };
+                v.noise = W99Noise::draw(&mut v.rng, v.v_mps);
             }
         }
     }

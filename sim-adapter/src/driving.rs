@@ -4,7 +4,7 @@
 use crate::cav::{follow_accel, plan_zone, safe_next, schedules_keep_apart, Path, PlanRequest};
 use crate::corridor::Corridor;
 use crate::gap_acceptance::{Downstream, GapRule, PriorityVehicle, Yielding};
-use crate::human::{self, anticipated_speed, Situation};
+use crate::human::{self, anticipated_speed, Situation, DECISION_MARGIN_M};
 use crate::idm::Leader;
 use crate::network::MAIN_LANE;
 use crate::scenario::ZoneKind;
@@ -24,10 +24,6 @@ const CAV_LIMIT_MARGIN_M: f64 = 5.0;
 
 /// How far up a priority approach a yielding driver looks, metres.
 const PRIORITY_HORIZON_M: f64 = 250.0;
-
-/// A yielding driver starts judging gaps this far beyond its comfortable
-/// stopping distance, metres.
-const DECISION_MARGIN_M: f64 = 10.0;
 
 /// The schedule check looks at most this far along a profile, seconds.
 const PLAN_CHECK_HORIZON_S: f64 = 30.0;
@@ -390,7 +386,7 @@ impl Corridor {
             let zv = self.net.routes[v.route].visits[zs.visit];
             let yields = self.net.zones[zv.zone].approaches[zv.approach].yields;
             let d = zv.mz_start_m - v.pos_m;
-            let deciding = d <= v.v_mps * v.v_mps / (2.0 * h.stop_decel_mps2) + DECISION_MARGIN_M;
+            let deciding = human::must_decide(h, d, v.v_mps);
             if yields && deciding {
                 if self.accepts_gap(i, zv.zone, zv.approach, d) {
                     decision.commit = true;

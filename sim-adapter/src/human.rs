@@ -7,31 +7,44 @@ use crate::scenario::{HumanModel, HumanSpec};
 use crate::w99::{self, W99Leader, W99Noise};
 
 /// Where a yielding driver stops: this far before the line.
-pub(crate) const STOP_MARGIN_M: f64 = 0.5;
+pub const STOP_MARGIN_M: f64 = 0.5;
+
+/// A yielding driver starts judging gaps this far beyond its comfortable
+/// stopping distance, metres.
+pub const DECISION_MARGIN_M: f64 = 10.0;
 
 /// The collision guard keeps at least this bumper gap at a stop.
 const GUARD_MIN_GAP_M: f64 = 0.5;
 
 /// What the driver sees this step.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Situation<'a> {
-    pub(crate) v_mps: f64,
+pub struct Situation<'a> {
+    /// Own speed, m/s.
+    pub v_mps: f64,
     /// Own acceleration in the previous step (W99's following regime).
-    pub(crate) prev_accel_mps2: f64,
+    pub prev_accel_mps2: f64,
     /// Desired speed, already lowered for limits ahead.
-    pub(crate) desired_mps: f64,
+    pub desired_mps: f64,
     /// Vehicles to follow: the physical leader and any vehicle entering the
     /// merge ahead from the other approach.
-    pub(crate) leaders: &'a [Leader],
+    pub leaders: &'a [Leader],
     /// Distance to a yield line the driver must stop at, if any.
-    pub(crate) stop_at_m: Option<f64>,
-    pub(crate) noise: W99Noise,
-    pub(crate) dt_s: f64,
+    pub stop_at_m: Option<f64>,
+    /// This step's W99 noise draw (unused by IDM).
+    pub noise: W99Noise,
+    /// Step length, seconds.
+    pub dt_s: f64,
+}
+
+/// Whether a driver `distance_m` before a yield line at `v_mps` must now
+/// decide to go or to stop.
+pub fn must_decide(spec: &HumanSpec, distance_m: f64, v_mps: f64) -> bool {
+    distance_m <= v_mps * v_mps / (2.0 * spec.stop_decel_mps2) + DECISION_MARGIN_M
 }
 
 /// The desired speed at a limit change `distance_m` ahead down to
 /// `next_mps`: the speed from which braking at `decel_mps2` just reaches it.
-pub(crate) fn anticipated_speed(next_mps: f64, distance_m: f64, decel_mps2: f64) -> f64 {
+pub fn anticipated_speed(next_mps: f64, distance_m: f64, decel_mps2: f64) -> f64 {
     (next_mps * next_mps + 2.0 * decel_mps2 * distance_m.max(0.0)).sqrt()
 }
 
@@ -47,7 +60,7 @@ pub(crate) fn guard_accel(l: &Leader, v_mps: f64, decel_mps2: f64, dt_s: f64) ->
 }
 
 /// The driver's acceleration, m/s².
-pub(crate) fn accel(spec: &HumanSpec, s: &Situation) -> f64 {
+pub fn accel(spec: &HumanSpec, s: &Situation) -> f64 {
     let v = s.v_mps;
     let mut a = match spec.model {
         HumanModel::Idm => {

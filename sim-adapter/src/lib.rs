@@ -16,7 +16,7 @@ mod corridor;
 mod driving;
 pub mod energy;
 pub mod gap_acceptance;
-mod human;
+pub mod human;
 pub mod idm;
 mod leader;
 mod metrics;

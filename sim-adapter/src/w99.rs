@@ -30,6 +30,21 @@ pub struct W99Noise {
     pub accel_mps2: f64,
 }
 
+impl W99Noise {
+    /// One step's draw for a driver at `v_mps` (a standing driver does not
+    /// misjudge: the largest perception term, so it moves off promptly).
+    pub fn draw(rng: &mut crate::rng::SplitMix64, v_mps: f64) -> W99Noise {
+        W99Noise {
+            perception: if v_mps > 0.0 {
+                rng.next_f64() - 0.5
+            } else {
+                0.5
+            },
+            accel_mps2: rng.next_f64(),
+        }
+    }
+}
+
 /// The leader as W99 sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct W99Leader {
