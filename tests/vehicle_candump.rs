@@ -15,7 +15,7 @@ use vehicle::config::Config;
 use vehicle::gps::nmea_in::NmeaDecoder;
 use vehicle::head_unit::{HeadUnit, Recommendation};
 use vehicle::plant::Plant;
-use vehicle::safety::{Request, SafeCommand, SafetyLayer};
+use vehicle::safety::{SafeCommand, SafetyLayer};
 
 const MCITY: &str = include_str!("../vehicle/examples/mcity.toml");
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -173,13 +173,7 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
             }
         }
         let rec = head_unit.step(now);
-        let cmd = safety.apply(
-            &Request {
-                speed_mps: rec.speed_mps,
-                limit_mps: rec.limit_mps,
-            },
-            now,
-        );
+        let cmd = safety.apply(&rec.request(), now);
         for frame in [can.speed_command(&cmd), can.status(&rec, &cmd, now)] {
             log.push_str(&log_line(&frame, "can0", now * 1000));
             log.push('\n');

@@ -19,7 +19,7 @@ use vehicle::can::HeadUnitCan;
 use vehicle::config::Config;
 use vehicle::gps::GpsFix;
 use vehicle::head_unit::HeadUnit;
-use vehicle::safety::{Request, SafetyLayer};
+use vehicle::safety::SafetyLayer;
 
 const T0_MS: i64 = 1_702_566_000_000;
 const CYCLE_MS: i64 = 20;
@@ -112,13 +112,7 @@ impl Rig {
         }
         self.safety.note_gps(now_ms);
         let rec = self.head_unit.step(now_ms);
-        let cmd = self.safety.apply(
-            &Request {
-                speed_mps: rec.speed_mps,
-                limit_mps: rec.limit_mps,
-            },
-            now_ms,
-        );
+        let cmd = self.safety.apply(&rec.request(), now_ms);
         let speed = self.can.speed_command(&cmd);
         let status = self.can.status(&rec, &cmd, now_ms);
         [

@@ -4,9 +4,11 @@
 //! energy-optimal profile, and from it a speed recommendation every cycle.
 //! Pure: time (`now_ms`, Unix ms UTC) is always an argument.
 
+use crate::following::{LaneAhead, LaneParams, VehicleAhead};
 use crate::gps::GpsFix;
 use crate::odometry::{Odometry, OdometryParams};
 use crate::route::{Route, Zone};
+use crate::safety::Request;
 use crate::traffic::{Ignored, Traffic, VirtualVehicle};
 use controller::{
     assign_merge_time, earliest_feasible_merge_time_for, feasible_merge_window, plan, Bounds,
@@ -30,6 +32,10 @@ pub struct ControlParams {
     /// The speed recommended is the profile's this far ahead, to make up
     /// for the car's lag in following a command.
     pub command_lookahead_s: f64,
+    /// The same where the profile slows down: regenerative braking reacts
+    /// later and delivers less than asked, so a car whose braking lags `τ`
+    /// and delivers a share `g` of it needs `τ / g` here to brake as planned.
+    pub brake_lookahead_s: f64,
     /// The profile is replanned from the car's actual state this often.
     /// Replanning too often hides the car's lag from the position feedback
     /// (each new plan starts where the car is), so it is rare by default.
@@ -41,6 +47,10 @@ pub struct ControlParams {
     /// makes up for imprecise regenerative braking so the car still
     /// reaches the merging zone at its merge time.
     pub position_gain_per_s: f64,
+    /// Speed feedback: the command loses this much per m/s the car is
+    /// faster than its plan (and gains it when slower), for a car whose
+    /// braking delivers less than asked.
+    pub speed_gain: f64,
     /// A leader's merge time moving by more than this re-assigns the car's.
     pub leader_change_tolerance_s: f64,
     /// Floor for a leader's speed at its merge in Eqs. 7-8 (a stopped
@@ -52,6 +62,11 @@ pub struct ControlParams {
     pub temporary_id: [u8; 4],
     /// GPS correction of the integrated distance.
     pub odometry: OdometryParams,
+    /// Outside control zones a lower limit ahead is approached braking at
+    /// this rate, so the car is down to it at the sign.
+    pub limit_anticipation_decel_mps2: f64,
+    /// Who is ahead in the car's lane (for the safety layer's rear-end guard).
+    pub lane: LaneParams,
 }
 
 impl Default for ControlParams {
@@ -62,14 +77,18 @@ impl Default for ControlParams {
             standstill_gap_m: 3.0,
             time_headway_s: controller::PAPER_TIME_HEADWAY_S,
             command_lookahead_s: 0.5,
+            brake_lookahead_s: 0.5,
             replan_period_s: 10.0,
             replan_error_m: 8.0,
             position_gain_per_s: 0.6,
+            speed_gain: 0.0,
             leader_change_tolerance_s: 0.05,
             min_leader_speed_mps: 1.0,
             virtual_timeout_ms: 1000,
             temporary_id: [0x56, 0x52, 0x42, 0x01],
             odometry: OdometryParams::default(),
+            limit_anticipation_decel_mps2: 1.5,
+            lane: LaneParams::default(),
         }
     }
 }
@@ -124,6 +143,20 @@ pub struct Recommendation {
     pub merge_time_s: Option<f64>,
     /// The leader's TemporaryID and merge time.
     pub leader: Option<([u8; 4], f64)>,
+    /// The vehicle ahead in the car's lane that leaves it the least room
+    /// ([`LaneAhead::most_constraining`]).
+    pub ahead: Option<VehicleAhead>,
+}
+
+impl Recommendation {
+    /// What the safety layer is asked for.
+    pub fn request(&self) -> Request {
+        Request {
+            speed_mps: self.speed_mps,
+            limit_mps: self.limit_mps,
+            ahead: self.ahead,
+        }
+    }
 }
 
 /// What went on inside the head unit, for the stats file.
@@ -166,6 +199,7 @@ pub struct HeadUnit {
     params: ControlParams,
     odometry: Odometry,
     traffic: Traffic,
+    lane: LaneAhead,
     plan: Option<ZonePlan>,
     last: Option<Recommendation>,
     counters: HeadUnitCounters,
@@ -179,6 +213,7 @@ impl HeadUnit {
             route,
             params,
             traffic: Traffic::default(),
+            lane: LaneAhead::new(params.lane),
             plan: None,
             last: None,
             counters: HeadUnitCounters::default(),
@@ -205,8 +240,16 @@ impl HeadUnit {
         &self.traffic
     }
 
+    /// The vehicles heard in the car's lane.
+    pub fn lane(&self) -> &LaneAhead {
+        &self.lane
+    }
+
     /// Takes in a virtual vehicle's BSM received at `now_ms`.
     pub fn on_bsm(&mut self, bsm: &Bsm, now_ms: i64) -> Result<(), Ignored> {
+        if bsm.temporary_id != self.params.temporary_id {
+            self.lane.on_bsm(bsm, &self.route, now_ms);
+        }
         let r = self.traffic.on_bsm(bsm, self.params.temporary_id, now_ms);
         match r {
             Ok(()) => self.counters.bsm_accepted += 1,
@@ -235,12 +278,15 @@ impl HeadUnit {
     /// Runs one control cycle at `now_ms`.
     pub fn step(&mut self, now_ms: i64) -> Recommendation {
         self.traffic.expire(now_ms, self.params.virtual_timeout_ms);
+        self.lane.expire(now_ms);
         let now_s = now_ms as f64 / 1000.0;
         let d = self.odometry.distance_at(now_ms);
         let v = self.odometry.speed_mps();
         let limit_mps = self.route.speed_limit_mps(d);
         let base = Recommendation {
-            speed_mps: limit_mps,
+            speed_mps: self
+                .route
+                .anticipated_limit_mps(d, self.params.limit_anticipation_decel_mps2),
             accel_mps2: 0.0,
             limit_mps,
             guidance: Guidance::SpeedLimit,
@@ -249,6 +295,9 @@ impl HeadUnit {
             distance_to_mz_m: None,
             merge_time_s: None,
             leader: None,
+            ahead: self
+                .lane
+                .most_constraining(d, now_ms, -self.params.u_min_mps2),
         };
         let rec = if !self.odometry.has_fix() {
             self.plan = None;
@@ -412,11 +461,18 @@ impl HeadUnit {
         };
         let (speed_mps, accel_mps2) = match &plan.profile {
             Some(p) => {
-                let off_plan_m = p.state_at(now_s).p_m - d;
-                let ahead = p.state_at(now_s + params.command_lookahead_s);
+                let here = p.state_at(now_s);
+                let off_plan_m = here.p_m - d;
+                let mut ahead = p.state_at(now_s + params.command_lookahead_s);
+                if ahead.v_mps < here.v_mps {
+                    ahead = p.state_at(now_s + params.brake_lookahead_s);
+                }
                 (
-                    (ahead.v_mps + params.position_gain_per_s * off_plan_m).max(0.0),
-                    p.state_at(now_s).u_mps2,
+                    (ahead.v_mps
+                        + params.position_gain_per_s * off_plan_m
+                        + params.speed_gain * (here.v_mps - v))
+                        .max(0.0),
+                    here.u_mps2,
                 )
             }
             None => (base.limit_mps, 0.0),

@@ -4,7 +4,8 @@
 //! Pure cores, time always an argument:
 //! - [`head_unit::HeadUnit`]: zone tracking, leader choice, merge time
 //!   (Eqs. 7-8) and the energy-optimal profile, a speed recommendation per cycle;
-//! - [`safety::SafetyLayer`]: bounds, rate limits and the input watchdog;
+//! - [`safety::SafetyLayer`]: bounds, rate limits, the rear-end guard
+//!   behind the vehicle ahead ([`following`]) and the input watchdog;
 //! - [`can`]: the DBC-described frames and the candump log format;
 //! - [`gps`]: NMEA 0183 and gpsd JSON decoding;
 //! - [`plant::Plant`]: a car model for bench tests;
@@ -16,6 +17,7 @@
 
 pub mod can;
 pub mod config;
+pub mod following;
 pub mod geodesy;
 pub mod gps;
 pub mod head_unit;

@@ -239,6 +239,21 @@ impl Route {
         mph * MPS_PER_MPH
     }
 
+    /// The speed to drive at `distance_m` so that every lower limit ahead
+    /// is reached braking at `decel_mps2`: the limit in force, or less
+    /// where a lower one is near.
+    pub fn anticipated_limit_mps(&self, distance_m: f64, decel_mps2: f64) -> f64 {
+        let b = decel_mps2.max(0.01);
+        self.speed_limits
+            .iter()
+            .filter(|l| l.from_m > distance_m)
+            .map(|l| {
+                let v = l.limit_mph * MPS_PER_MPH;
+                (v * v + 2.0 * b * (l.from_m - distance_m)).sqrt()
+            })
+            .fold(self.speed_limit_mps(distance_m), f64::min)
+    }
+
     /// The local point and heading (degrees clockwise from north) at
     /// `distance_m`, clamped to the route's ends.
     pub fn point_at(&self, distance_m: f64) -> ([f64; 2], f64) {

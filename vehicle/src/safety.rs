@@ -1,9 +1,11 @@
 //! The safety layer every command passes before CAN: the speed is clamped to
-//! `[0, limit]`, its rate of change to the acceleration bounds and the rate
-//! of that to a jerk bound; a watchdog drops to a safe mode (a gentle stop)
+//! `[0, limit]` and to the speed that keeps a rear-end spacing behind the
+//! vehicle ahead ([`crate::following`]), its rate of change to the
+//! acceleration bounds and the rate of that to a jerk bound; a watchdog drops to a safe mode (a gentle stop)
 //! within the cycle in which GPS or the BSM link goes stale, and leaves it
 //! only when fresh input has arrived. Pure: time is an argument.
 
+use crate::following::{safe_speed_mps, Spacing, VehicleAhead};
 use serde::{Deserialize, Serialize};
 
 /// Limits and timeouts of the safety layer.
@@ -28,6 +30,11 @@ pub struct SafetyConfig {
     /// Gain from speed error to desired acceleration: the command follows a
     /// step in the request with this time constant's inverse.
     pub tracking_gain_per_s: f64,
+    /// Standstill gap the guard keeps behind the vehicle ahead. Below the
+    /// controller's (3 m, 1.2 s) so it acts only when a plan would close in.
+    pub follow_standstill_gap_m: f64,
+    /// Time gap the guard keeps behind the vehicle ahead.
+    pub follow_time_gap_s: f64,
 }
 
 impl Default for SafetyConfig {
@@ -41,6 +48,8 @@ impl Default for SafetyConfig {
             jerk_max_mps3: 5.0,
             safe_decel_mps2: 2.0,
             tracking_gain_per_s: 4.0,
+            follow_standstill_gap_m: 2.0,
+            follow_time_gap_s: 1.0,
         }
     }
 }
@@ -90,6 +99,8 @@ pub struct Request {
     pub speed_mps: f64,
     /// Speed limit at the car's position.
     pub limit_mps: f64,
+    /// The nearest vehicle ahead in the car's lane, if one is known.
+    pub ahead: Option<VehicleAhead>,
 }
 
 /// What goes to CAN.
@@ -107,6 +118,8 @@ pub struct SafeCommand {
     pub mode: Mode,
     /// Why safe, if so.
     pub reasons: SafeReasons,
+    /// The vehicle ahead held the command below the request.
+    pub following: bool,
 }
 
 /// Counters of the safety layer.
@@ -120,6 +133,8 @@ pub struct SafetyCounters {
     pub safe_entries: u64,
     /// Requests above the limit or below 0 that were clamped.
     pub clamped_requests: u64,
+    /// Cycles in which the vehicle ahead held the command below the request.
+    pub following_cycles: u64,
 }
 
 /// The layer's state between cycles.
@@ -218,11 +233,24 @@ impl SafetyLayer {
         } else {
             0.0
         };
+        let mut following = false;
         let (target, decel_max) = match mode {
             Mode::Active => {
-                let t = request.speed_mps.clamp(0.0, limit);
+                let mut t = request.speed_mps.clamp(0.0, limit);
                 if t != request.speed_mps {
                     self.counters.clamped_requests += 1;
+                }
+                if let Some(ahead) = &request.ahead {
+                    let spacing = Spacing {
+                        standstill_gap_m: c.follow_standstill_gap_m,
+                        time_gap_s: c.follow_time_gap_s,
+                    };
+                    let cap = safe_speed_mps(ahead, &spacing, c.decel_max_mps2);
+                    if cap < t {
+                        t = cap;
+                        following = true;
+                        self.counters.following_cycles += 1;
+                    }
                 }
                 (t, c.decel_max_mps2)
             }
@@ -236,8 +264,14 @@ impl SafetyLayer {
             let wanted = (c.tracking_gain_per_s * (target - self.speed_mps))
                 .clamp(-decel_max, c.accel_max_mps2);
             let jerk_step = c.jerk_max_mps3 * dt_s;
-            let mut accel =
-                self.accel_mps2 + (wanted - self.accel_mps2).clamp(-jerk_step, jerk_step);
+            // Braking for the vehicle ahead is not smoothed: the safe speed
+            // assumes the car brakes at once.
+            let brake_now = following && target < self.speed_mps;
+            let mut accel = if brake_now {
+                wanted.min(self.accel_mps2)
+            } else {
+                self.accel_mps2 + (wanted - self.accel_mps2).clamp(-jerk_step, jerk_step)
+            };
             // Bounds first, jerk second: a tighter safe-mode bound applies at once.
             accel = accel.clamp(-decel_max, c.accel_max_mps2);
             let mut speed = self.speed_mps + accel * dt_s;
@@ -265,6 +299,7 @@ impl SafetyLayer {
             decel_max_mps2: decel_max,
             mode,
             reasons,
+            following,
         }
     }
 }
@@ -307,6 +342,7 @@ mod tests {
         let req = Request {
             speed_mps: 30.0,
             limit_mps: 17.88,
+            ahead: None,
         };
         let out = run(&mut s, 0, 1000, req, true);
         let c = SafetyConfig::default();
@@ -329,6 +365,7 @@ mod tests {
             &Request {
                 speed_mps: -5.0,
                 limit_mps: 17.88,
+                ahead: None,
             },
             1000 * CYCLE_MS + CYCLE_MS,
         );
@@ -341,6 +378,7 @@ mod tests {
         let req = Request {
             speed_mps: 17.0,
             limit_mps: 17.88,
+            ahead: None,
         };
         run(&mut s, 0, 1000, req, true);
         let t = 1001 * CYCLE_MS;
@@ -350,6 +388,7 @@ mod tests {
             &Request {
                 speed_mps: 17.0,
                 limit_mps: 8.3,
+                ahead: None,
             },
             t,
         );
@@ -362,6 +401,7 @@ mod tests {
         let req = Request {
             speed_mps: 5.0,
             limit_mps: 10.0,
+            ahead: None,
         };
         let cmd = s.apply(&req, 0);
         assert_eq!(cmd.mode, Mode::Safe);
@@ -377,6 +417,7 @@ mod tests {
         let bad = Request {
             speed_mps: f64::NAN,
             limit_mps: 10.0,
+            ahead: None,
         };
         s.note_gps(20);
         s.note_bsm(20);
@@ -384,5 +425,70 @@ mod tests {
         assert_eq!(cmd.mode, Mode::Safe);
         assert!(cmd.reasons.invalid_request);
         assert!(cmd.speed_mps.is_finite());
+    }
+
+    /// A car at 15 m/s closing on a vehicle stopped 70 m ahead: the guard
+    /// brakes it to a stop behind it, never closer than the standstill gap,
+    /// while the request stays at the limit.
+    #[test]
+    fn the_guard_stops_the_car_behind_a_stopped_vehicle() {
+        let mut s = fresh_layer(0);
+        s.seed_speed(15.0);
+        let (mut front_m, stopped_at_m) = (0.0, 70.0);
+        let c = SafetyConfig::default();
+        let mut v = 15.0;
+        let mut followed = 0;
+        for k in 1..=1500 {
+            let t = k * CYCLE_MS;
+            s.note_gps(t);
+            s.note_bsm(t);
+            let req = Request {
+                speed_mps: 17.0,
+                limit_mps: 17.88,
+                ahead: Some(VehicleAhead {
+                    temporary_id: [1; 4],
+                    gap_m: stopped_at_m - front_m,
+                    speed_mps: 0.0,
+                    accel_mps2: 0.0,
+                }),
+            };
+            let cmd = s.apply(&req, t);
+            if cmd.following {
+                followed += 1;
+            }
+            // A car that does what it is told.
+            let next = cmd.speed_mps;
+            front_m += 0.5 * (v + next) * CYCLE_MS as f64 / 1000.0;
+            v = next;
+            assert!(
+                stopped_at_m - front_m >= c.follow_standstill_gap_m - 0.05,
+                "gap {} at {v} m/s",
+                stopped_at_m - front_m
+            );
+        }
+        assert!(v < 0.01, "stopped: {v}");
+        assert!(stopped_at_m - front_m < c.follow_standstill_gap_m + 1.0);
+        assert!(followed > 100);
+        assert_eq!(s.counters().following_cycles, followed);
+    }
+
+    #[test]
+    fn a_vehicle_far_ahead_does_not_hold_the_car_back() {
+        let mut s = fresh_layer(0);
+        s.seed_speed(15.0);
+        let req = Request {
+            speed_mps: 15.0,
+            limit_mps: 17.88,
+            ahead: Some(VehicleAhead {
+                temporary_id: [1; 4],
+                gap_m: 200.0,
+                speed_mps: 15.0,
+                accel_mps2: 0.0,
+            }),
+        };
+        let out = run(&mut s, 0, 100, req, true);
+        assert!(out
+            .iter()
+            .all(|c| !c.following && (c.speed_mps - 15.0).abs() < 1e-9));
     }
 }

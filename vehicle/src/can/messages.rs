@@ -187,6 +187,7 @@ mod tests {
             decel_max_mps2: 3.0,
             mode,
             reasons: SafeReasons::default(),
+            following: false,
         }
     }
 

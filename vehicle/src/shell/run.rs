@@ -11,7 +11,7 @@ use crate::config::Config;
 use crate::gps::GpsFix;
 use crate::head_unit::{HeadUnit, HeadUnitCounters, Recommendation};
 use crate::own_bsm::{own_bsm, OwnState};
-use crate::safety::{Request, SafeCommand, SafetyCounters, SafetyLayer};
+use crate::safety::{SafeCommand, SafetyCounters, SafetyLayer};
 use j2735::Bsm;
 use serde::Serialize;
 use std::sync::{Arc, Mutex};
@@ -256,7 +256,7 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
                 let now_us = unix_us_now();
                 let now_ms = now_us / 1000;
                 let rec = head_unit.step(now_ms);
-                let cmd = safety.apply(&Request { speed_mps: rec.speed_mps, limit_mps: rec.limit_mps }, now_ms);
+                let cmd = safety.apply(&rec.request(), now_ms);
                 let frames = [can.speed_command(&cmd), can.status(&rec, &cmd, now_ms)];
                 if let Some(sink) = sink.as_mut() {
                     for f in &frames {

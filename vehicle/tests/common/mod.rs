@@ -11,7 +11,7 @@ use vehicle::gps::nmea_in::NmeaDecoder;
 use vehicle::head_unit::{HeadUnit, Recommendation};
 use vehicle::plant::Plant;
 use vehicle::route::Route;
-use vehicle::safety::{Request, SafeCommand, SafetyLayer};
+use vehicle::safety::{SafeCommand, SafetyLayer};
 
 /// 2023-12-14 15:00:00 UTC, the start of every run.
 pub const T0_MS: i64 = 1_702_566_000_000;
@@ -160,13 +160,7 @@ impl Bench {
             }
         }
         let rec = self.head_unit.step(now);
-        let cmd = self.safety.apply(
-            &Request {
-                speed_mps: rec.speed_mps,
-                limit_mps: rec.limit_mps,
-            },
-            now,
-        );
+        let cmd = self.safety.apply(&rec.request(), now);
         let frames = [
             self.can.speed_command(&cmd),
             self.can.status(&rec, &cmd, now),
