@@ -1,6 +1,6 @@
 //! The console summary at the end of a bench run or a load test.
 
-use super::load::LoadReport;
+use super::load::{LoadReport, Transport};
 use super::summary::{ByStretch, Summary};
 
 fn cell(x: Option<f64>, width: usize, decimals: usize) -> String {
@@ -63,13 +63,29 @@ pub fn print_summary(s: &Summary) {
     }
     let m = &s.messages;
     println!(
-        "messages: {} sent, {} received, {} dropped ({} late)\ncollisions: {}   car overlap cycles: {}   bound violations: {}",
+        "messages: {} sent, {} received, {} dropped ({} late)\ncollisions: {}   car overlap cycles (BSM view): {}   bound violations: {}",
         m.sent, m.received, m.dropped, m.late, s.collisions, s.car_overlap_cycles, s.bound_violations
     );
 }
 
 /// Prints a load test's figures.
 pub fn print_load(r: &LoadReport) {
+    match r.transport {
+        Transport::Mqtt => print_load_mqtt(r),
+        Transport::Udp => print_load_udp(r),
+    }
+    println!(
+        "steps: {} run, {} late (sending a step took longer than its period)",
+        r.steps, r.late_steps
+    );
+    println!(
+        "CPU (whole process, over the sending window): {:.1} % of one core, {:.2} % per 1000 vehicles",
+        r.cpu_percent, r.cpu_percent_per_1000_vehicles
+    );
+}
+
+/// The MQTT load test's transport figures.
+fn print_load_mqtt(r: &LoadReport) {
     println!(
         "vrbridge bench --vehicles {} — broker {}, {:.1} s at {} Hz, {} publishing clients, 1 subscriber",
         r.vehicles, r.broker, r.wall_s, r.rate_hz, r.senders
@@ -83,11 +99,59 @@ pub fn print_load(r: &LoadReport) {
         r.dropped_sender_queue, r.dropped_sender_stale, r.dropped_receiver_queue
     );
     println!(
-        "steps: {} run, {} late (publishing a step took longer than its period)",
-        r.steps, r.late_steps
-    );
-    println!(
         "latency publish → receive: p50 {:.3} ms  p99 {:.3} ms  max {:.3} ms; encode p99 {:.3} ms per step",
         r.latency_ms.p50, r.latency_ms.p99, r.latency_ms.max, r.encode_ms.p99
     );
+}
+
+/// The UDP load test's transport and simulator → CAN figures.
+fn print_load_udp(r: &LoadReport) {
+    println!(
+        "vrbridge bench --vehicles {} --transport udp — receiver {}, {:.1} s at {} Hz, 1 sending socket, bare frames",
+        r.vehicles, r.broker, r.wall_s, r.rate_hz
+    );
+    println!(
+        "BSMs: {} sent, {} received, {} dropped; {:.0} BSM/s over UDP (target {:.0})",
+        r.sent, r.received, r.dropped, r.received_per_s, r.target_per_s
+    );
+    if let Some(u) = &r.udp {
+        let kernel = u
+            .kernel_drops
+            .map_or_else(|| "unknown".to_string(), |d| d.to_string());
+        let buffer = u
+            .receive_buffer_bytes
+            .map_or_else(|| "default".to_string(), |b| format!("{b} B"));
+        println!(
+            "drops: {} sends failed, {} at the receiving socket (kernel, buffer {}), receiver: {} stranger, {} oversize, {} undecodable; {} not a BSM, {} unmatched (> 400 ms late)",
+            u.send_errors,
+            kernel,
+            buffer,
+            u.rx_dropped_stranger,
+            u.rx_dropped_oversize,
+            u.rx_dropped_undecodable,
+            u.bsm_undecodable,
+            u.unmatched
+        );
+    }
+    println!(
+        "latency send → receive: p50 {:.3} ms  p99 {:.3} ms  max {:.3} ms; encode p99 {:.3} ms per step",
+        r.latency_ms.p50, r.latency_ms.p99, r.latency_ms.max, r.encode_ms.p99
+    );
+    if let Some(s) = &r.sim_to_can_ms {
+        println!(
+            "simulator → CAN (slice built → CAN frames written): p50 {:.3} ms  p99 {:.3} ms  max {:.3} ms  ({} slices)",
+            s.p50, s.p99, s.max, s.count
+        );
+    }
+    if let Some(u) = &r.udp {
+        println!(
+            "head unit: {} cycles (one per completed slice), {} CAN frames to {} ({} errors); {} of {} slices incomplete",
+            u.head_unit_cycles,
+            u.can_frames,
+            u.can_log.display(),
+            u.can_errors,
+            u.slices_incomplete,
+            u.slices_sent
+        );
+    }
 }

@@ -4,9 +4,22 @@
 //! car-side client, for a given number of wall seconds; measured: BSMs per
 //! second through the broker, drops, publish → receive latency. Each
 //! vehicle sends at its own phase in the step (the step is cut in slices).
+//!
+//! `--transport udp` sends the same vehicles' BSMs, sliced the same way, as
+//! bare UDP datagrams on 127.0.0.1 into a head unit that writes CAN frames
+//! (`load_udp.rs`). Both transports report the process's CPU time over the
+//! sending window (`load_cpu.rs`).
+
+// The load test's parts live beside this file as `load_*.rs`; declared here
+// so they form one module tree under `load`.
+#[path = "load_cpu.rs"]
+mod cpu;
+#[path = "load_udp.rs"]
+pub(super) mod udp;
 
 use super::latency::{HopLatency, LatencyMs};
 use anyhow::Context;
+use cpu::CpuWindow;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::Path;
@@ -15,19 +28,34 @@ use std::time::{Duration, Instant};
 use transport::{topics, MqttLink, MqttOptions, MqttUrl};
 
 /// Steps per second (the BSM rate).
-const RATE_HZ: u32 = 10;
+pub(super) const RATE_HZ: u32 = 10;
 /// A step's BSMs go out in this many slices spread over the step, each
 /// vehicle in its own slice every step: real vehicles' 10 Hz BSMs are not
 /// synchronised, and one burst of N frames per step would measure the
 /// burst's queueing, not the loop's latency.
-const SLICES_PER_STEP: u32 = 50;
+pub(super) const SLICES_PER_STEP: u32 = 50;
 /// Vehicles per publishing client.
 const VEHICLES_PER_SENDER: usize = 2_500;
+
+/// How the load test carries the BSMs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// MQTT: bridge-side clients publish through the broker to a car-side
+    /// subscriber.
+    #[default]
+    Mqtt,
+    /// UDP on 127.0.0.1: bare MessageFrames, one per datagram (as the bridge
+    /// sends them to an OBU), into a head unit that writes CAN frames.
+    Udp,
+}
 
 /// What a load test measured (`load.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct LoadReport {
-    /// Broker used.
+    /// The transport measured.
+    pub transport: Transport,
+    /// Broker used (MQTT), or the receiver's address (UDP, `udp://…`).
     pub broker: String,
     /// Synthetic vehicles.
     pub vehicles: usize,
@@ -49,22 +77,37 @@ pub struct LoadReport {
     pub target_per_s: f64,
     /// BSMs per second received over the sending time.
     pub received_per_s: f64,
-    /// Publishing MQTT clients the vehicles were spread over.
+    /// Publishing MQTT clients the vehicles were spread over (UDP: 1 socket).
     pub senders: u64,
-    /// Dropped in the senders' bounded queues (newest wins) before the broker.
+    /// Dropped in the senders' bounded queues (newest wins) before the
+    /// broker (UDP: sends the socket refused).
     pub dropped_sender_queue: u64,
-    /// Dropped as too old to send.
+    /// Dropped as too old to send (UDP: always 0, nothing is queued).
     pub dropped_sender_stale: u64,
-    /// Dropped in the receiver's bounded queue.
+    /// Dropped in the receiver's bounded queue (UDP: the kernel's count of
+    /// datagrams dropped at the receiving socket, from `/proc/net/udp`).
     pub dropped_receiver_queue: u64,
-    /// Publish → receive latency.
+    /// Publish → receive latency (UDP: send → receive).
     pub latency_ms: LatencyMs,
     /// Encoding one step's BSMs.
     pub encode_ms: LatencyMs,
+    /// Process CPU time (user + system, all threads) over the sending
+    /// window, percent of one core.
+    pub cpu_percent: f64,
+    /// `cpu_percent` per 1000 vehicles.
+    pub cpu_percent_per_1000_vehicles: f64,
+    /// UDP only: from the instant a slice's BSMs started being built to the
+    /// instant the head unit's CAN frames were written after that slice's
+    /// last BSM arrived (see `load_udp.rs` for what runs in between).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sim_to_can_ms: Option<LatencyMs>,
+    /// UDP only: the receiving head unit's counters.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub udp: Option<udp::UdpDetails>,
 }
 
 /// One synthetic vehicle's BSM at step `k`.
-fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
+pub(super) fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
     // Spread along a 10 km line east of the origin, 15 m/s.
     let x_m = (i as f64 * 7.0) % 10_000.0 + 15.0 * k as f64 / f64::from(RATE_HZ);
     let lat = 42.2995 + (i / 1000) as f64 * 1e-4;
@@ -83,7 +126,8 @@ fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
     }
 }
 
-fn now_unix_ms() -> i64 {
+/// The wall clock, ms since the Unix epoch (0 if it is before 1970).
+pub(super) fn now_unix_ms() -> i64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis() as i64)
@@ -173,6 +217,7 @@ pub async fn run(
     let mut encode = HopLatency::default();
     let (mut steps, mut late_steps, mut sent) = (0u64, 0u64, 0u64);
     let bar = indicatif::ProgressBar::new(duration_s.ceil() as u64);
+    let cpu_window = CpuWindow::start()?;
     while started.elapsed().as_secs_f64() < duration_s {
         let step_due = started + period * steps as u32;
         let mut step_encode = Duration::ZERO;
@@ -208,6 +253,7 @@ pub async fn run(
             }
         }
     }
+    let cpu = cpu_window.finish(vehicles)?;
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
     // Let what is in flight arrive.
@@ -222,6 +268,7 @@ pub async fn run(
         .map(|m| (m.0.clone(), m.1))
         .unwrap_or_default();
     let report = LoadReport {
+        transport: Transport::Mqtt,
         broker: format!("mqtt://{}:{}", url.host, url.port),
         vehicles,
         rate_hz: RATE_HZ,
@@ -239,9 +286,18 @@ pub async fn run(
         dropped_receiver_queue: rx_counters.dropped_incoming,
         latency_ms: latency.summary(),
         encode_ms: encode.summary(),
+        cpu_percent: cpu.cpu_percent,
+        cpu_percent_per_1000_vehicles: cpu.cpu_percent_per_1000_vehicles,
+        sim_to_can_ms: None,
+        udp: None,
     };
-    let path = out.join("load.json");
-    std::fs::write(&path, serde_json::to_vec_pretty(&report)?)
-        .with_context(|| format!("writing {}", path.display()))?;
+    write_report(&report, out)?;
     Ok(report)
+}
+
+/// Writes `load.json` into `out`.
+pub(super) fn write_report(report: &LoadReport, out: &Path) -> anyhow::Result<()> {
+    let path = out.join("load.json");
+    let bytes = serde_json::to_vec_pretty(report).context("serialising load.json")?;
+    std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
 }

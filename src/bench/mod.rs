@@ -5,11 +5,12 @@
 //! driver among human traffic (the paper's baseline), then the car under
 //! the VD controller among VD-controlled CAVs — and a report comparing them.
 //!
-//! The baseline car is a human model of our own (IDM behind the nearest
-//! virtual vehicle ahead in its lane, found by projecting the received BSMs
-//! on the route, at the speed limit), commanding the same plant through
-//! its lags; it sends untagged BSMs. It does not yield at merges by gap
-//! acceptance: the virtual humans that do yield set its pace.
+//! The baseline car is driven by the simulator's own human model
+//! ([`human_car`]: W99 with its noise, slowing for lower limits ahead, gap
+//! acceptance at the yield lines, collision guard), seeing the virtual
+//! vehicles only through their BSMs, commanding the same plant through its
+//! lags; it sends untagged BSMs. The VD car's safety layer keeps a rear-end
+//! spacing behind the vehicle ahead in its lane (`vehicle::following`).
 //!
 //! Latency on loopback: without TCP_NODELAY each forwarded PUBLISH would
 //! wait for the peer's delayed ACK (~40 ms); the MQTT clients set it, the
@@ -59,9 +60,15 @@ pub struct BenchArgs {
     #[arg(long, value_name = "LEVEL", default_value = "warn")]
     log: String,
     /// Load test instead: N synthetic virtual vehicles' BSMs at 10 Hz through
-    /// the broker, measuring throughput and latency.
+    /// the broker (or over UDP, see --transport), measuring throughput,
+    /// latency and CPU.
     #[arg(long, value_name = "N")]
     vehicles: Option<usize>,
+    /// Transport of the load test: `mqtt` through the broker, or `udp` on
+    /// 127.0.0.1 into a head unit that writes CAN frames (simulator → CAN
+    /// latency) [default: mqtt].
+    #[arg(long, value_enum, value_name = "TRANSPORT", requires = "vehicles")]
+    transport: Option<load::Transport>,
 }
 
 fn init_logging(level: &str) -> anyhow::Result<()> {
@@ -131,7 +138,12 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
 
     if let Some(n) = args.vehicles {
         let duration_s = args.duration.unwrap_or(10.0);
-        let report = load::run(&url, &config.mqtt_prefix, n, duration_s, &args.out).await?;
+        let report = match args.transport.unwrap_or_default() {
+            load::Transport::Mqtt => {
+                load::run(&url, &config.mqtt_prefix, n, duration_s, &args.out).await?
+            }
+            load::Transport::Udp => load::udp::run(&config, n, duration_s, &args.out).await?,
+        };
         console::print_load(&report);
         return Ok(ExitCode::SUCCESS);
     }
