@@ -3,16 +3,14 @@
 //! commanding the plant, its own BSM out. Pure: time is an argument and
 //! frames are bytes in and out.
 
+use super::human_car::HumanCar;
 use j2735::{Bsm, VrTag};
-use sim_adapter::idm::{self, Leader};
-use sim_adapter::scenario::IdmSpec;
-use std::collections::HashMap;
 use vehicle::gps::nmea_in::NmeaDecoder;
 use vehicle::head_unit::{ControlParams, HeadUnit};
 use vehicle::own_bsm::{own_bsm, OwnState};
 use vehicle::plant::{Plant, PlantConfig};
 use vehicle::route::Route;
-use vehicle::safety::{Request, SafetyConfig, SafetyLayer};
+use vehicle::safety::{SafetyConfig, SafetyLayer};
 
 /// Who drives the car.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -20,23 +18,11 @@ use vehicle::safety::{Request, SafetyConfig, SafetyLayer};
 pub enum CarDriver {
     /// The head unit's VD controller through the safety layer.
     Optimal,
-    /// A human: IDM behind its own leader seen in the BSMs, at the limit.
+    /// A human: the simulator's human model, seeing the traffic through
+    /// its BSMs ([`HumanCar`]).
     Baseline,
 }
 
-/// A virtual vehicle as the human driver sees it, projected on the route.
-#[derive(Debug, Clone, Copy)]
-struct Neighbour {
-    distance_m: f64,
-    speed_mps: f64,
-    accel_mps2: f64,
-    heard_ms: i64,
-}
-
-/// Vehicles farther than this from the route centre line are on another road.
-const SAME_LANE_M: f64 = 2.5;
-/// A neighbour not heard from for this long is forgotten.
-const NEIGHBOUR_TIMEOUT_MS: i64 = 1000;
 /// Tolerance above the speed limit before a cycle counts as a violation.
 const LIMIT_TOLERANCE_MPS: f64 = 1.0;
 
@@ -55,8 +41,12 @@ pub struct CarCounters {
     pub safe_cycles: u64,
     /// Cycles faster than the limit by more than 1 m/s.
     pub speed_limit_violations: u64,
-    /// Cycles overlapping the leader ahead in the same lane.
+    /// Cycles overlapping the vehicle ahead in the same lane (as its BSMs
+    /// show it).
     pub overlap_cycles: u64,
+    /// Cycles in which the safety layer held the VD car below its
+    /// recommendation for the vehicle ahead.
+    pub following_cycles: u64,
     /// Own BSMs built.
     pub own_bsms: u64,
 }
@@ -91,14 +81,12 @@ pub struct CarSetup {
     pub safety: SafetyConfig,
     /// Car model.
     pub plant: PlantConfig,
-    /// The human driver's IDM.
-    pub idm: IdmSpec,
+    /// The human driver (used when `driver` is the baseline).
+    pub human: HumanCar,
     /// Start along the route, metres.
     pub start_m: f64,
     /// Start speed, m/s.
     pub start_speed_mps: f64,
-    /// Length, metres.
-    pub length_m: f64,
 }
 
 /// The car: head unit, safety layer, plant.
@@ -113,7 +101,6 @@ pub struct Car {
     /// different fields: VTG has no position, GGA no course).
     last_position_deg: Option<(f64, f64)>,
     last_course_deg: Option<f64>,
-    neighbours: HashMap<[u8; 4], Neighbour>,
     msg_count: u8,
     counters: CarCounters,
 }
@@ -134,7 +121,6 @@ impl Car {
             nmea: NmeaDecoder::new(),
             last_position_deg: None,
             last_course_deg: None,
-            neighbours: HashMap::new(),
             msg_count: 0,
             counters: CarCounters::default(),
         }
@@ -174,24 +160,8 @@ impl Car {
         };
         self.safety.note_bsm(now_ms);
         let _ = self.head_unit.on_bsm(&bsm, now_ms);
-        if let (Some(lat), Some(lon), Some(v)) =
-            (bsm.latitude_deg, bsm.longitude_deg, bsm.speed_mps)
-        {
-            if let Some(p) = self.setup.route.project(lat, lon) {
-                if p.lateral_offset_m <= SAME_LANE_M {
-                    self.neighbours.insert(
-                        bsm.temporary_id,
-                        Neighbour {
-                            distance_m: p.distance_m,
-                            speed_mps: v,
-                            accel_mps2: bsm.accel_long_mps2.unwrap_or(0.0),
-                            heard_ms: now_ms,
-                        },
-                    );
-                } else {
-                    self.neighbours.remove(&bsm.temporary_id);
-                }
-            }
+        if self.setup.driver == CarDriver::Baseline {
+            self.setup.human.on_bsm(&bsm, now_ms);
         }
     }
 
@@ -229,40 +199,45 @@ impl Car {
     ) -> Vec<CarSample> {
         let mut samples = Vec::with_capacity(cycles as usize);
         let dt_s = cycle_ms as f64 / 1000.0;
-        self.neighbours
-            .retain(|_, n| start_ms - n.heard_ms <= NEIGHBOUR_TIMEOUT_MS);
+        if self.setup.driver == CarDriver::Baseline {
+            self.setup.human.begin_step(self.speed_mps(), start_ms);
+        }
+        let mut human_accel_mps2 = 0.0;
         for k in 0..cycles {
             let now_ms = start_ms + i64::from(k) * cycle_ms;
             let before = self.plant.state();
-            let leader = self.leader(before.distance_m);
-            if leader.is_some_and(|l| l.gap_m < 0.0) {
+            let limit_mps = self.setup.route.speed_limit_mps(before.distance_m);
+            // The head unit's view of the lane (from the BSMs) serves both
+            // drivers: the safety layer's guard and the human's leader.
+            let rec = self.head_unit.step(now_ms);
+            if rec.ahead.is_some_and(|a| a.gap_m < 0.0) {
                 self.counters.overlap_cycles += 1;
             }
-            let limit_mps = self.setup.route.speed_limit_mps(before.distance_m);
             let command_mps = match self.setup.driver {
                 CarDriver::Optimal => {
-                    let rec = self.head_unit.step(now_ms);
-                    let cmd = self.safety.apply(
-                        &Request {
-                            speed_mps: rec.speed_mps,
-                            limit_mps: rec.limit_mps,
-                        },
-                        now_ms,
-                    );
+                    let cmd = self.safety.apply(&rec.request(), now_ms);
                     if cmd.reasons.any() {
                         self.counters.safe_cycles += 1;
+                    }
+                    if cmd.following {
+                        self.counters.following_cycles += 1;
                     }
                     cmd.speed_mps
                 }
                 CarDriver::Baseline => {
-                    // Keep the head unit's view current (own tag, odometry).
-                    let _ = self.head_unit.step(now_ms);
-                    let a = idm::accel(
-                        &self.setup.idm,
-                        before.speed_mps,
-                        limit_mps,
-                        leader.as_ref(),
-                    );
+                    // The human decides once per simulator step, as the
+                    // simulator's own drivers do, from the car's true state.
+                    if k == 0 {
+                        human_accel_mps2 = self.setup.human.accel(
+                            before.distance_m,
+                            before.speed_mps,
+                            rec.ahead.as_ref(),
+                            self.head_unit.lane(),
+                            now_ms,
+                            dt_s * f64::from(cycles),
+                        );
+                    }
+                    let a = human_accel_mps2;
                     self.human_command(before.speed_mps, a)
                 }
             };
@@ -293,19 +268,6 @@ impl Car {
             a_mps2 * p.brake_lag_s / p.brake_gain.max(0.1)
         };
         (v_mps + error).max(0.0)
-    }
-
-    /// The nearest virtual vehicle ahead in the car's lane.
-    fn leader(&self, d_m: f64) -> Option<Leader> {
-        self.neighbours
-            .values()
-            .filter(|n| n.distance_m > d_m)
-            .min_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
-            .map(|n| Leader {
-                gap_m: n.distance_m - d_m - self.setup.length_m,
-                speed_mps: n.speed_mps,
-                accel_mps2: n.accel_mps2,
-            })
     }
 
     /// The car's own BSM at `now_ms`, encoded. The human baseline sends no
@@ -339,16 +301,13 @@ mod tests {
 
     fn car(driver: CarDriver) -> Car {
         let s = Scenario::mcity_corridor();
-        let route = car_route(
-            &s,
-            GeoOrigin {
-                latitude_deg: 42.3,
-                longitude_deg: -83.7,
-            },
-        )
-        .unwrap();
+        let origin = GeoOrigin {
+            latitude_deg: 42.3,
+            longitude_deg: -83.7,
+        };
+        let route = car_route(&s, origin).unwrap();
         Car::new(CarSetup {
-            route,
+            route: route.clone(),
             driver,
             control: ControlParams {
                 temporary_id: [0xCA, 0xFE, 0, 1],
@@ -359,10 +318,9 @@ mod tests {
                 brake_noise_mps2: 0.0,
                 ..PlantConfig::default()
             },
-            idm: s.human.idm,
+            human: HumanCar::new(&s, route.clone(), origin, 1).unwrap(),
             start_m: 0.0,
             start_speed_mps: 10.0,
-            length_m: 4.3,
         })
     }
 

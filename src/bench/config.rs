@@ -71,8 +71,6 @@ pub struct CarSection {
     pub start_m: f64,
     /// Start speed, m/s.
     pub start_speed_mps: f64,
-    /// Length of the car (for gaps in the human baseline), metres.
-    pub length_m: f64,
 }
 
 impl Default for CarSection {
@@ -80,7 +78,6 @@ impl Default for CarSection {
         CarSection {
             start_m: 0.0,
             start_speed_mps: 12.0,
-            length_m: 4.3,
         }
     }
 }

@@ -21,6 +21,7 @@ mod car;
 mod config;
 mod console;
 mod html;
+mod human_car;
 mod latency;
 mod load;
 mod plots;

@@ -8,6 +8,7 @@
 
 use super::car::{Car, CarCounters, CarDriver, CarSetup};
 use super::config::{BenchConfig, VIRTUAL_ID_PREFIX};
+use super::human_car::HumanCar;
 use super::latency::HopLatency;
 use super::route::car_route;
 use super::trip::{SpanFigures, TripMeter};
@@ -152,13 +153,11 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
             ..CoreConfig::default()
         },
     );
-    let route = car_route(
-        scenario,
-        GeoOrigin {
-            latitude_deg: c.origin.latitude_deg,
-            longitude_deg: c.origin.longitude_deg,
-        },
-    )?;
+    let geo_origin = GeoOrigin {
+        latitude_deg: c.origin.latitude_deg,
+        longitude_deg: c.origin.longitude_deg,
+    };
+    let route = car_route(scenario, geo_origin)?;
     let zones: Vec<(String, f64, f64)> = scenario
         .zones
         .iter()
@@ -177,15 +176,14 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         route.length_m(),
     );
     let mut car = Car::new(CarSetup {
-        route,
+        route: route.clone(),
         driver: input.driver,
         control: c.control,
         safety: c.safety,
         plant: c.plant,
-        idm: scenario.human.idm,
+        human: HumanCar::new(scenario, route, geo_origin, c.seed.unwrap_or(scenario.seed))?,
         start_m: c.car.start_m,
         start_speed_mps: c.car.start_speed_mps,
-        length_m: c.car.length_m,
     });
 
     let prefix = &c.mqtt_prefix;

@@ -99,10 +99,11 @@ pub struct Summary {
     pub messages: Messages,
     /// Collisions the simulator counted in both runs.
     pub collisions: u64,
-    /// Control cycles (both runs) in which a virtual vehicle seen in the
-    /// BSMs was less than a car length ahead of the car in its lane (lane
-    /// = within 2.5 m of the route): near misses or overlaps, an upper
-    /// bound on the car's own collisions (merging vehicles alongside count).
+    /// Control cycles (both runs) in which the vehicle ahead that the car's
+    /// head unit tracks from the BSMs (`vehicle::following`: within 2 m of
+    /// the route, heading along it, a 5 m length assumed) overlapped the
+    /// car: an upper bound on the car's own collisions, which the simulator
+    /// counts in `collisions` (vehicles merging alongside count here).
     pub car_overlap_cycles: u64,
     /// Bound violations: the simulator's CAV bound violations plus the car's
     /// cycles above the speed limit.
