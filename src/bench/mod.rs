@@ -116,6 +116,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
 async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    if let (Some(n), Some(load::Transport::Udp)) = (args.vehicles, args.transport) {
+        // No broker on this path.
+        let duration_s = args.duration.unwrap_or(10.0);
+        let report = load::udp::run(&config, n, duration_s, &args.out).await?;
+        console::print_load(&report);
+        return Ok(ExitCode::SUCCESS);
+    }
     let (_broker, url) = match &args.broker {
         Some(text) if text != "embedded" => {
             let url: MqttUrl = text
@@ -139,12 +146,7 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
 
     if let Some(n) = args.vehicles {
         let duration_s = args.duration.unwrap_or(10.0);
-        let report = match args.transport.unwrap_or_default() {
-            load::Transport::Mqtt => {
-                load::run(&url, &config.mqtt_prefix, n, duration_s, &args.out).await?
-            }
-            load::Transport::Udp => load::udp::run(&config, n, duration_s, &args.out).await?,
-        };
+        let report = load::run(&url, &config.mqtt_prefix, n, duration_s, &args.out).await?;
         console::print_load(&report);
         return Ok(ExitCode::SUCCESS);
     }

@@ -209,7 +209,9 @@ pub fn check_run(out: &Path, stdout: &str) {
         assert!(ego > 100, "{run}: car BSMs received {ego}");
         assert!(applied + 1 >= ego, "{run}: {applied} applied of {ego}");
     }
-    assert!(s["collisions"].is_u64());
+    // Neither car runs into anything: the VD car's safety layer keeps its
+    // spacing, the human baseline yields and follows.
+    assert_eq!(s["collisions"].as_u64(), Some(0), "collisions");
 }
 
 /// The car's travel times in the summary agree with its own BSMs in the
