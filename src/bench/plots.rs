@@ -1,7 +1,8 @@
 //! The bench's plots, SVG and PNG: the car's speed against distance,
 //! baseline vs VD (the paper's field-test figure); the virtual vehicles'
-//! speed profiles per run; the end-to-end latency histogram.
+//! speed profiles per run; latency histograms end to end and per hop.
 
+use super::latency::HopLatency;
 use super::run::RunOutcome;
 use anyhow::Context;
 use plotters::coord::Shift;
@@ -77,7 +78,7 @@ where
         builder
             .caption(c.title, ("sans-serif", 20))
             .x_label_area_size(45)
-            .y_label_area_size(55);
+            .y_label_area_size(75);
     }
     let mut chart = builder
         .build_cartesian_2d(0.0..c.x_max.max(1e-9), 0.0..c.y_max.max(1e-9))
@@ -90,9 +91,19 @@ where
             )))
             .map_err(err)?;
     }
+    // Counts as whole numbers, speeds with one decimal.
+    let y_label = |y: &f64| {
+        if c.y_max > 100.0 {
+            format!("{y:.0}")
+        } else {
+            format!("{y:.1}")
+        }
+    };
     let mut mesh = chart.configure_mesh();
     if labels {
-        mesh.x_desc(c.x_desc).y_desc(c.y_desc);
+        mesh.x_desc(c.x_desc)
+            .y_desc(c.y_desc)
+            .y_label_formatter(&y_label);
     } else {
         mesh.x_labels(0).y_labels(0);
     }
@@ -248,10 +259,33 @@ pub fn write(
         )?);
     }
 
-    let mut e2e = baseline.latency.end_to_end.clone();
-    e2e.merge(&optimal.latency.end_to_end);
-    let bins = e2e.bins(40);
-    if let (Some(first), Some(last)) = (bins.first(), bins.last()) {
+    let hops: [(&str, &str, &str, fn(&RunOutcome) -> &HopLatency); 3] = [
+        (
+            "latency-end-to-end",
+            "End-to-end latency (virtual BSM out → the car's BSM back), both runs",
+            "steps",
+            |r| &r.latency.end_to_end,
+        ),
+        (
+            "latency-bridge-to-car",
+            "Bridge → car latency (virtual BSMs through the broker), both runs",
+            "BSMs",
+            |r| &r.latency.bridge_to_car,
+        ),
+        (
+            "latency-car-to-bridge",
+            "Car → bridge latency (the car's BSM through the broker), both runs",
+            "BSMs",
+            |r| &r.latency.car_to_bridge,
+        ),
+    ];
+    for (stem, title, y_desc, hop) in hops {
+        let mut merged = hop(baseline).clone();
+        merged.merge(hop(optimal));
+        let bins = merged.bins(40);
+        let (Some(first), Some(last)) = (bins.first(), bins.last()) else {
+            continue;
+        };
         let width = if bins.len() > 1 {
             bins[1].0 - first.0
         } else {
@@ -261,11 +295,11 @@ pub fn write(
         let y_max = bins.iter().map(|b| b.1).max().unwrap_or(1) as f64 * 1.1;
         files.push(write_pair(
             dir,
-            "latency-end-to-end",
+            stem,
             &Chart {
-                title: "End-to-end latency (virtual BSM out → the car's BSM back), both runs",
+                title,
                 x_desc: "latency [ms]",
-                y_desc: "steps",
+                y_desc,
                 x_max,
                 y_max,
                 spans: Vec::new(),

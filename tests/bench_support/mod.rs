@@ -149,6 +149,10 @@ pub fn check_run(out: &Path, stdout: &str) {
         "car-speed.svg",
         "car-speed.png",
         "latency-end-to-end.svg",
+        "latency-bridge-to-car.svg",
+        "latency-car-to-bridge.svg",
+        "traffic-speed-baseline.svg",
+        "traffic-speed-optimal.svg",
     ] {
         assert!(out.join(f).is_file(), "{f} missing in {}", out.display());
     }
