@@ -146,6 +146,9 @@ where
 }
 
 /// Writes `stem.svg` and `stem.png`; returns the SVG's path.
+/// Which of a run's latencies a histogram shows.
+type HopOf = fn(&RunOutcome) -> &HopLatency;
+
 fn write_pair(dir: &Path, stem: &str, c: &Chart, labels: bool) -> anyhow::Result<PathBuf> {
     let svg = dir.join(format!("{stem}.svg"));
     let png = dir.join(format!("{stem}.png"));
@@ -259,7 +262,7 @@ pub fn write(
         )?);
     }
 
-    let hops: [(&str, &str, &str, fn(&RunOutcome) -> &HopLatency); 3] = [
+    let hops: [(&str, &str, &str, HopOf); 3] = [
         (
             "latency-end-to-end",
             "End-to-end latency (virtual BSM out → the car's BSM back), both runs",
