@@ -16,6 +16,9 @@ pub const DECISION_MARGIN_M: f64 = 10.0;
 /// The collision guard keeps at least this bumper gap at a stop.
 const GUARD_MIN_GAP_M: f64 = 0.5;
 
+/// A gap below the guard's minimum is opened again within this time.
+const GAP_RECOVERY_S: f64 = 1.0;
+
 /// What the driver sees this step.
 #[derive(Debug, Clone, Copy)]
 pub struct Situation<'a> {
@@ -50,12 +53,20 @@ pub fn anticipated_speed(next_mps: f64, distance_m: f64, decel_mps2: f64) -> f64
 
 /// Largest acceleration after which the driver can still stop behind the
 /// leader if it brakes as hard as `decel_mps2` (Krauss's safe speed with a
-/// one-step reaction).
+/// one-step reaction). A gap already below the guard's minimum (a vehicle
+/// entering the merge just ahead from the other approach, projected onto
+/// this one) is also opened again within `GAP_RECOVERY_S`: Krauss alone
+/// lets a follower that is slower than its leader keep an overlap, which at
+/// a merge is a collision at the node.
 pub(crate) fn guard_accel(l: &Leader, v_mps: f64, decel_mps2: f64, dt_s: f64) -> f64 {
     let room = (l.gap_m - GUARD_MIN_GAP_M).max(0.0);
     let bt = decel_mps2 * dt_s;
     let v_l = l.speed_mps.max(0.0);
-    let v_safe = -bt + (bt * bt + v_l * v_l + 2.0 * decel_mps2 * room).sqrt();
+    let mut v_safe = -bt + (bt * bt + v_l * v_l + 2.0 * decel_mps2 * room).sqrt();
+    let deficit_m = GUARD_MIN_GAP_M - l.gap_m;
+    if deficit_m > 0.0 {
+        v_safe = v_safe.min(v_l - deficit_m / GAP_RECOVERY_S);
+    }
     (v_safe - v_mps) / dt_s
 }
 
@@ -181,6 +192,40 @@ mod tests {
         let a = accel(&h, &situation(3.0, &l, None));
         // Krauss: v_safe = -0.8 + sqrt(0.64 + 16 * 0.7) = 2.64 m/s.
         assert!((a - (2.641 - 3.0) / 0.1).abs() < 0.01, "{a}");
+    }
+
+    /// A vehicle from the other approach projected 1.6 m into this one's
+    /// front at a merge, a little faster: Krauss alone would let the
+    /// follower keep the overlap (it is slower than the leader); the guard
+    /// opens the gap, and within a few seconds it is back above its minimum.
+    #[test]
+    fn the_guard_opens_an_overlap_with_a_faster_vehicle_merging_ahead() {
+        let (mut gap, mut v) = (-1.6_f64, 10.4_f64);
+        let v_l = 11.18;
+        let dt = 0.1;
+        let a = guard_accel(
+            &Leader {
+                gap_m: gap,
+                speed_mps: v_l,
+                accel_mps2: 0.0,
+            },
+            v,
+            8.0,
+            dt,
+        );
+        assert!(a < -1.0, "brakes to open the gap: {a}");
+        for _ in 0..30 {
+            let l = Leader {
+                gap_m: gap,
+                speed_mps: v_l,
+                accel_mps2: 0.0,
+            };
+            let a = guard_accel(&l, v, 8.0, dt).clamp(-8.0, 0.0);
+            let v_next = (v + a * dt).max(0.0);
+            gap += (v_l - 0.5 * (v + v_next)) * dt;
+            v = v_next;
+        }
+        assert!(gap >= GUARD_MIN_GAP_M, "gap {gap} after 3 s");
     }
 
     #[test]
