@@ -118,14 +118,16 @@ impl HumanCar {
             return;
         };
         for line in &mut self.lines {
-            let on_approach = line.approach.project(lat, lon).filter(|p| {
-                p.lateral_offset_m <= APPROACH_HALF_WIDTH_M
-                    && bsm.heading_deg.is_none_or(|heading| {
+            let on_approach = line
+                .approach
+                .project_within(lat, lon, APPROACH_HALF_WIDTH_M)
+                .filter(|p| {
+                    bsm.heading_deg.is_none_or(|heading| {
                         let (_, along) = line.approach.point_at(p.distance_m);
                         let diff = (heading - along).rem_euclid(360.0);
                         diff.min(360.0 - diff) <= APPROACH_HEADING_TOLERANCE_DEG
                     })
-            });
+                });
             match on_approach {
                 Some(p) => {
                     let to_line_m = line.approach.length_m() - p.distance_m;

@@ -122,10 +122,7 @@ impl LaneAhead {
 
     fn project(&self, bsm: &Bsm, route: &Route, now_ms: i64) -> Option<Seen> {
         let (lat, lon, v) = (bsm.latitude_deg?, bsm.longitude_deg?, bsm.speed_mps?);
-        let p = route.project(lat, lon)?;
-        if p.lateral_offset_m > self.params.half_width_m {
-            return None;
-        }
+        let p = route.project_within(lat, lon, self.params.half_width_m)?;
         if let Some(heading) = bsm.heading_deg {
             let (_, route_heading) = route.point_at(p.distance_m);
             let diff = (heading - route_heading).rem_euclid(360.0);

@@ -118,6 +118,8 @@ pub struct Route {
     station_m: Vec<f64>,
     speed_limits: Vec<SpeedLimit>,
     zones: Vec<Zone>,
+    /// Bounding box of the polyline: (min east, min north, max east, max north).
+    bounds_m: [f64; 4],
 }
 
 /// A GPS fix projected onto the route.
@@ -196,8 +198,25 @@ impl Route {
             }
             previous_end_m = z.merging_zone_exit_m();
         }
+        let bounds_m = config.polyline_m.iter().fold(
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |b, p| {
+                [
+                    b[0].min(p[0]),
+                    b[1].min(p[1]),
+                    b[2].max(p[0]),
+                    b[3].max(p[1]),
+                ]
+            },
+        );
         Ok(Route {
             origin: config.origin,
+            bounds_m,
             points_m: config.polyline_m,
             station_m,
             speed_limits: config.speed_limits,
@@ -287,13 +306,40 @@ impl Route {
 
     /// Projects a WGS84 fix onto the nearest point of the route.
     pub fn project(&self, latitude_deg: f64, longitude_deg: f64) -> Option<Projection> {
-        if !(latitude_deg.is_finite() && longitude_deg.is_finite()) {
+        self.project_within(latitude_deg, longitude_deg, f64::INFINITY)
+    }
+
+    /// Projects a WGS84 fix onto the nearest point of the route if that is
+    /// at most `max_offset_m` away. Every BSM heard goes through this, so
+    /// points far from the route, and segments far from the point, are
+    /// rejected by their bounding boxes before any distance is computed.
+    pub fn project_within(
+        &self,
+        latitude_deg: f64,
+        longitude_deg: f64,
+        max_offset_m: f64,
+    ) -> Option<Projection> {
+        if !(latitude_deg.is_finite() && longitude_deg.is_finite()) || max_offset_m.is_nan() {
             return None;
         }
         let (e, n) = self.origin.to_local(latitude_deg, longitude_deg);
-        let mut best: Option<Projection> = None;
+        let [min_e, min_n, max_e, max_n] = self.bounds_m;
+        let m = max_offset_m;
+        if e < min_e - m || e > max_e + m || n < min_n - m || n > max_n + m {
+            return None;
+        }
+        let mut best: Option<(f64, f64)> = None; // (squared offset, distance along)
+        let mut limit2 = if m.is_finite() { m * m } else { f64::INFINITY };
         for (i, w) in self.points_m.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
+            let reach = limit2.sqrt();
+            if e < a[0].min(b[0]) - reach
+                || e > a[0].max(b[0]) + reach
+                || n < a[1].min(b[1]) - reach
+                || n > a[1].max(b[1]) + reach
+            {
+                continue;
+            }
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             let len2 = dx * dx + dy * dy;
             let f = if len2 > 0.0 {
@@ -302,16 +348,16 @@ impl Route {
                 0.0
             };
             let (px, py) = (a[0] + f * dx, a[1] + f * dy);
-            let lateral = ((e - px).powi(2) + (n - py).powi(2)).sqrt();
-            let candidate = Projection {
-                distance_m: self.station_m[i] + f * len2.sqrt(),
-                lateral_offset_m: lateral,
-            };
-            if best.is_none_or(|b| lateral < b.lateral_offset_m) {
-                best = Some(candidate);
+            let d2 = (e - px).powi(2) + (n - py).powi(2);
+            if d2 <= limit2 && best.is_none_or(|(b2, _)| d2 < b2) {
+                best = Some((d2, self.station_m[i] + f * len2.sqrt()));
+                limit2 = d2;
             }
         }
-        best
+        best.map(|(d2, distance_m)| Projection {
+            distance_m,
+            lateral_offset_m: d2.sqrt(),
+        })
     }
 }
 
@@ -372,6 +418,51 @@ mod tests {
         assert!((p.distance_m - 400.0).abs() < 0.01, "{p:?}");
         assert!((p.lateral_offset_m - 3.0).abs() < 0.01);
         assert!(r.project(f64::NAN, 0.0).is_none());
+    }
+
+    /// The bounded projection is the plain one where the route is within
+    /// the bound, and nothing where it is not, over a grid of points around
+    /// the route (the plain one checked against every segment by hand).
+    #[test]
+    fn bounded_projection_agrees_with_the_exhaustive_one() {
+        let r = square_route();
+        let exhaustive = |e: f64, n: f64| {
+            let mut best = f64::INFINITY;
+            for w in r.points_m.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let f = (((e - a[0]) * dx + (n - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                best = best.min(((e - a[0] - f * dx).powi(2) + (n - a[1] - f * dy).powi(2)).sqrt());
+            }
+            best
+        };
+        let mut inside = 0;
+        for i in -12..=62 {
+            for j in -12..=62 {
+                let (e, n) = (f64::from(i) * 20.0 + 3.7, f64::from(j) * 5.0 - 1.3);
+                let (lat, lon) = r.origin().to_wgs84(e, n);
+                let plain = r.project(lat, lon).unwrap();
+                // The plane's round trip is exact to about a millimetre.
+                let (e, n) = r.origin().to_local(lat, lon);
+                assert!(
+                    (plain.lateral_offset_m - exhaustive(e, n)).abs() < 1e-6,
+                    "{e} {n}: {} vs {}",
+                    plain.lateral_offset_m,
+                    exhaustive(e, n)
+                );
+                for bound in [2.0, 15.0] {
+                    match r.project_within(lat, lon, bound) {
+                        Some(p) => {
+                            inside += 1;
+                            assert_eq!(p, plain);
+                            assert!(p.lateral_offset_m <= bound);
+                        }
+                        None => assert!(plain.lateral_offset_m > bound - 1e-9),
+                    }
+                }
+            }
+        }
+        assert!(inside > 50, "{inside} points near the route");
     }
 
     #[test]
