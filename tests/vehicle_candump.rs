@@ -277,6 +277,13 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
             "DistanceToMz",
             k,
         );
+        close(
+            f(t, "Following"),
+            f64::from(u8::from(cmd.following)),
+            0.0,
+            "Following",
+            k,
+        );
         let ttm = rec.merge_time_s.map_or(0.0, |m| m - *now as f64 / 1000.0);
         close(f(t, "TimeToMerge"), ttm, 0.005 + 1e-6, "TimeToMerge", k);
         close(

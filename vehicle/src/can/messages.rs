@@ -72,6 +72,7 @@ struct StatusIdx {
     gps_fresh: usize,
     bsm_fresh: usize,
     leader: usize,
+    following: usize,
     distance: usize,
     ttm: usize,
 }
@@ -111,6 +112,7 @@ impl HeadUnitCan {
             gps_fresh: t.signal_index("GpsFresh")?,
             bsm_fresh: t.signal_index("BsmFresh")?,
             leader: t.signal_index("LeaderPresent")?,
+            following: t.signal_index("Following")?,
             distance: t.signal_index("DistanceToMz")?,
             ttm: t.signal_index("TimeToMerge")?,
         };
@@ -167,6 +169,7 @@ impl HeadUnitCan {
             c.set(&mut f, i.leader, f64::from(u8::from(rec.leader.is_some()))),
             c.set(&mut f, i.distance, rec.distance_to_mz_m.unwrap_or(0.0)),
             c.set(&mut f, i.ttm, ttm),
+            c.set(&mut f, i.following, f64::from(u8::from(cmd.following))),
         ];
         self.clamped += clamped.iter().filter(|c| **c).count() as u64;
         self.status.seal(&mut f);
@@ -220,5 +223,21 @@ mod tests {
         for (k, c) in counters.iter().enumerate() {
             assert_eq!(usize::from(*c), k % 16);
         }
+    }
+
+    /// The status frame's Following bit (bit 44, byte 5 bit 4) says the
+    /// rear-end guard held the command.
+    #[test]
+    fn status_carries_the_following_bit() {
+        let mut can = HeadUnitCan::new().unwrap();
+        let route = crate::route::tests::square_route();
+        let rec = crate::head_unit::HeadUnit::new(route, Default::default()).step(0);
+        let mut held = cmd(5.0, Mode::Active);
+        held.following = true;
+        let on = can.status(&rec, &held, 0);
+        let off = can.status(&rec, &cmd(5.0, Mode::Active), 0);
+        assert_eq!(on.data[5] & 0x10, 0x10);
+        assert_eq!(off.data[5] & 0x10, 0);
+        assert_eq!(on.data[7], checksum(&on));
     }
 }
