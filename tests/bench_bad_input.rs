@@ -34,6 +34,11 @@ fn bad_config_values_and_keys_are_named() {
         ("hop_timeout_ms = \"soon\"\n", "hop_timeout_ms"),
         ("nonsense = 1\n", "nonsense"),
         ("[car]\nstart_speed_mps = -4.0\n", "start_speed_mps"),
+        ("[safety]\ndecel_max_mps2 = 0.0\n", "safety limits"),
+        (
+            "[control]\ntemporary_id = [0xCA, 0xFE, 0, 1]\n[control.lane]\nhalf_width_m = -1.0\n",
+            "control.lane",
+        ),
     ];
     for (k, (text, needle)) in cases.iter().enumerate() {
         let path = dir.join(format!("bad-{k}.toml"));

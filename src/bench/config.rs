@@ -146,6 +146,11 @@ impl BenchConfig {
             self.control.temporary_id[0] != VIRTUAL_ID_PREFIX,
             "control.temporary_id must not start with 0x{VIRTUAL_ID_PREFIX:02X} (the virtual vehicles' prefix)"
         );
+        self.safety.check().map_err(|e| anyhow::anyhow!(e))?;
+        self.control
+            .lane
+            .check()
+            .map_err(|e| anyhow::anyhow!("control.lane: {e}"))?;
         Ok(())
     }
 }

@@ -93,22 +93,12 @@ impl Config {
                 "io.can_rate_hz and io.bsm_rate_hz must be in (0, 1000]".into(),
             ));
         }
-        let s = &config.safety;
-        let positive = [
-            s.accel_max_mps2,
-            s.decel_max_mps2,
-            s.jerk_max_mps3,
-            s.safe_decel_mps2,
-            s.tracking_gain_per_s,
-        ];
-        if positive.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-            return Err(ConfigError::Invalid(
-                "safety limits must be finite and > 0".into(),
-            ));
-        }
-        if s.gps_stale_after_ms <= 0 || s.bsm_stale_after_ms <= 0 {
-            return Err(ConfigError::Invalid("safety timeouts must be > 0".into()));
-        }
+        config.safety.check().map_err(ConfigError::Invalid)?;
+        config
+            .control
+            .lane
+            .check()
+            .map_err(|e| ConfigError::Invalid(format!("control.lane: {e}")))?;
         Ok(config)
     }
 
@@ -135,6 +125,7 @@ mod tests {
         let srz = &r.zones()[1];
         assert_eq!(srz.merging_zone_length_m, 125.0);
         assert!((r.speed_limit_mps(srz.merging_zone_entry_m + 1.0) - 18.6 * 0.44704).abs() < 1e-9);
+        assert_eq!(c.control.lane.own_front_ahead_m, 2.0);
     }
 
     #[test]
@@ -142,6 +133,9 @@ mod tests {
         let base = include_str!("../examples/mcity.toml");
         assert!(Config::parse(&format!("{base}\n[bogus]\nx = 1\n")).is_err());
         let bad = base.replace("can_rate_hz = 50.0", "can_rate_hz = 0.0");
+        assert!(Config::parse(&bad).is_err());
+        let bad = base.replace("other_length_m = 5.0", "other_length_m = -1.0");
+        assert_ne!(bad, base);
         assert!(Config::parse(&bad).is_err());
     }
 }

@@ -36,6 +36,10 @@ pub struct LaneParams {
     pub timeout_ms: i64,
     /// Its position is carried forward at its speed for at most this long.
     pub max_extrapolation_ms: i64,
+    /// How far the car's front bumper is ahead of the point its position
+    /// stands for (the GPS antenna on a real car; 0 for the bench's car
+    /// model, which reports its front).
+    pub own_front_ahead_m: f64,
 }
 
 impl Default for LaneParams {
@@ -46,6 +50,26 @@ impl Default for LaneParams {
             other_length_m: 5.0,
             timeout_ms: 1000,
             max_extrapolation_ms: 500,
+            own_front_ahead_m: 0.0,
+        }
+    }
+}
+
+impl LaneParams {
+    /// Checks the values; the error names what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        let ok = self.half_width_m.is_finite()
+            && self.half_width_m > 0.0
+            && (0.0..=180.0).contains(&self.heading_tolerance_deg)
+            && self.other_length_m.is_finite()
+            && self.other_length_m >= 0.0
+            && self.own_front_ahead_m.is_finite()
+            && self.timeout_ms > 0
+            && self.max_extrapolation_ms >= 0;
+        if ok {
+            Ok(())
+        } else {
+            Err("half_width_m > 0, heading_tolerance_deg in 0..=180, other_length_m >= 0, own_front_ahead_m finite, timeout_ms > 0, max_extrapolation_ms >= 0".into())
         }
     }
 }
@@ -159,8 +183,8 @@ impl LaneAhead {
         self.vehicles.is_empty()
     }
 
-    /// Every vehicle whose front is ahead of a car's front at
-    /// `own_distance_m` (one beside or overlapping from behind is still one
+    /// Every vehicle whose front is ahead of the front of a car positioned
+    /// at `own_distance_m` (one beside or overlapping from behind is still one
     /// we must not run into), positions carried forward to `now_ms`.
     pub fn ahead(
         &self,
@@ -168,12 +192,13 @@ impl LaneAhead {
         now_ms: i64,
     ) -> impl Iterator<Item = VehicleAhead> + '_ {
         let p = self.params;
+        let own_front_m = own_distance_m + p.own_front_ahead_m;
         self.vehicles.iter().filter_map(move |(id, s)| {
             let age_s = (now_ms - s.at_ms).clamp(0, p.max_extrapolation_ms) as f64 / 1000.0;
             let front_m = s.distance_m + s.speed_mps * age_s;
-            (front_m > own_distance_m).then_some(VehicleAhead {
+            (front_m > own_front_m).then_some(VehicleAhead {
                 temporary_id: *id,
-                gap_m: front_m - p.other_length_m - own_distance_m,
+                gap_m: front_m - p.other_length_m - own_front_m,
                 speed_mps: s.speed_mps,
                 accel_mps2: s.accel_mps2,
             })
@@ -348,6 +373,24 @@ mod tests {
         );
         lane.expire(now + 1001);
         assert!(lane.is_empty());
+    }
+
+    #[test]
+    fn the_gap_counts_from_the_cars_front_not_its_antenna() {
+        let route = straight_route();
+        let params = LaneParams {
+            own_front_ahead_m: 2.0,
+            ..LaneParams::default()
+        };
+        let mut lane = LaneAhead::new(params);
+        let now = 1_702_566_000_000;
+        lane.on_bsm(&bsm_at(&route, 1, 130.0, 0.0, 90.0, 10.0), &route, now);
+        let a = lane.nearest_ahead(100.0, now).unwrap();
+        assert!(
+            (a.gap_m - (130.0 - 5.0 - 102.0)).abs() < 0.05,
+            "{}",
+            a.gap_m
+        );
     }
 
     #[test]

@@ -54,6 +54,34 @@ impl Default for SafetyConfig {
     }
 }
 
+impl SafetyConfig {
+    /// Checks the values: limits finite and > 0, timeouts > 0, the guard's
+    /// spacing finite and >= 0; the error names what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        let positive = [
+            self.accel_max_mps2,
+            self.decel_max_mps2,
+            self.jerk_max_mps3,
+            self.safe_decel_mps2,
+            self.tracking_gain_per_s,
+        ];
+        if positive.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err("safety limits must be finite and > 0".into());
+        }
+        if self.gps_stale_after_ms <= 0 || self.bsm_stale_after_ms <= 0 {
+            return Err("safety timeouts must be > 0".into());
+        }
+        let gaps = [self.follow_standstill_gap_m, self.follow_time_gap_s];
+        if gaps.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(
+                "safety.follow_standstill_gap_m and follow_time_gap_s must be finite and >= 0"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Whether the command follows the controller or the safe stop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
