@@ -274,11 +274,19 @@ impl Corridor {
         let d_me = zv.mz_start_m - me.pos_m;
         let mut best: Option<(f64, usize)> = None;
         for m in &self.members[zv.zone] {
-            if m.approach == zv.approach || m.index == i || m.distance_m >= d_me {
+            if m.approach == zv.approach || m.index == i {
                 continue;
             }
             let w = &self.vehicles[m.index];
             let Some(wz) = w.zone else { continue };
+            // Between two CAVs on schedule the queue order decides, not who
+            // is nearer now: a predecessor whose merge time moved later
+            // after this one was queued may be behind on the map and still
+            // go first (the schedule check then holds this one back).
+            let by_queue = me.is_coordinated() && w.is_coordinated() && on_plan(me) && on_plan(w);
+            if m.distance_m >= d_me && !(by_queue && wz.seq < zs.seq) {
+                continue;
+            }
             // Only the first vehicle of an approach can go next; yielding to
             // one queued behind others would wait on the yielding driver at
             // their head, who may be waiting on us: a deadlock.
