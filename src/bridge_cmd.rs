@@ -40,7 +40,8 @@ pub struct BridgeArgs {
     /// Listen for the car's BSMs on udp://ADDR:PORT.
     #[arg(long)]
     listen: Option<String>,
-    /// MQTT: `embedded` (a broker on loopback) or mqtt://[user:pass@]HOST:PORT.
+    /// MQTT: `embedded` (a broker on loopback), mqtt://[user:pass@]HOST:PORT or
+    /// mqtts://HOST[:PORT][?ca=FILE[&cert=FILE&key=FILE]].
     #[arg(long)]
     mqtt: Option<String>,
     /// Stop after this many seconds (simulated seconds on the virtual clock).

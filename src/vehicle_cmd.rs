@@ -17,10 +17,11 @@ pub struct VehicleArgs {
     /// (see vehicle/examples/mcity.toml).
     #[arg(long)]
     config: PathBuf,
-    /// Virtual vehicles' BSMs: udp://ADDR:PORT (from the OBU), mqtt://HOST[:PORT] or embedded.
+    /// Virtual vehicles' BSMs: udp://ADDR:PORT (from the OBU), mqtt://HOST[:PORT],
+    /// mqtts://HOST[:PORT][?ca=FILE] or embedded.
     #[arg(long)]
     bsm_in: Option<String>,
-    /// The car's own BSM: udp://HOST:PORT (to the OBU) or mqtt://HOST[:PORT] / embedded.
+    /// The car's own BSM: udp://HOST:PORT (to the OBU) or mqtt(s)://HOST[:PORT] / embedded.
     #[arg(long)]
     bsm_out: Option<String>,
     /// UDP output framing: raw (bare UPER MessageFrame) or ifm (RSU Immediate Forward text).

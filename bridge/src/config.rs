@@ -239,7 +239,8 @@ fn default_max_datagram() -> usize {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MqttConfig {
-    /// `embedded` or `mqtt://[user:pass@]host:port`.
+    /// `embedded`, `mqtt://[user:pass@]host:port` or
+    /// `mqtts://host[:port][?ca=FILE[&cert=FILE&key=FILE]]`.
     #[serde(default = "default_broker")]
     pub broker: String,
     /// Where the embedded broker listens.

@@ -269,7 +269,7 @@ pub async fn run(
         .unwrap_or_default();
     let report = LoadReport {
         transport: Transport::Mqtt,
-        broker: format!("mqtt://{}:{}", url.host, url.port),
+        broker: url.to_string(),
         vehicles,
         rate_hz: RATE_HZ,
         wall_s,

@@ -142,7 +142,7 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
         .ok()
         .and_then(|mut a| a.next())
         .unwrap_or_else(|| std::net::SocketAddr::from(([127, 0, 0, 1], url.port)));
-    let broker_text = format!("mqtt://{}:{}", url.host, url.port);
+    let broker_text = url.to_string();
 
     if let Some(n) = args.vehicles {
         let duration_s = args.duration.unwrap_or(10.0);

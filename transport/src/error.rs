@@ -12,9 +12,28 @@ pub enum TransportError {
         /// What is wrong with it.
         reason: String,
     },
-    /// `mqtts://` was asked for, but this build has no TLS.
-    #[error("mqtts:// (TLS) is not built into this vrbridge; use mqtt:// (e.g. through a local TLS tunnel)")]
-    TlsNotBuiltIn,
+    /// A file named in an `mqtts://` URL (`ca`, `cert`, `key`) cannot be
+    /// read or holds no usable PEM item.
+    #[error("TLS {role} file `{}`: {reason}", .path.display())]
+    TlsFile {
+        /// Which file: `CA`, `client certificate` or `client key`.
+        role: &'static str,
+        /// The path as given in the URL.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// TLS could not be set up for `mqtts://` (no trusted roots, a client
+    /// certificate that does not match its key).
+    #[error("TLS for MQTT broker {host}:{port}: {reason}")]
+    Tls {
+        /// Broker host.
+        host: String,
+        /// Broker port.
+        port: u16,
+        /// What went wrong.
+        reason: String,
+    },
     /// `embedded` was passed where a broker address is needed.
     #[error(
         "the URL `embedded` names no broker: start an EmbeddedBroker and connect to its address"

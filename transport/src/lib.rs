@@ -7,8 +7,8 @@
 //!   WSMP-prefixed or vendor-prefixed (found by [`j2735::frames`]); strangers,
 //!   oversize and undecodable datagrams are counted, logged at a limited rate
 //!   and dropped ([`Inbound::Dropped`]).
-//! - [`MqttLink`]: an MQTT client (rumqttc, QoS 0, no retain, clean session)
-//!   that reconnects with backoff and never replays a stale backlog; its
+//! - [`MqttLink`]: an MQTT client (rumqttc, QoS 0, no retain, clean session;
+//!   `mqtt://` or `mqtts://` with rustls on ring) that reconnects with backoff and never replays a stale backlog; its
 //!   queues are bounded and the newest message wins.
 //! - [`EmbeddedBroker`]: an MQTT broker (rumqttd) on loopback for bench runs.
 //! - [`topics`]: the topic names of DESIGN.md.
@@ -25,6 +25,7 @@ mod listener_nodelay;
 mod log_limit;
 mod mqtt_link;
 mod mqtt_url;
+mod tls;
 pub mod topics;
 mod udp_rx;
 mod udp_tx;

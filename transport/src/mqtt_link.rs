@@ -6,11 +6,16 @@
 //! publishes go through a bounded [`LatestQueue`] (newest wins) that is
 //! cleared on disconnect and whose items expire, and rumqttc's own pending
 //! list is cleared after every connection error.
+//!
+//! `mqtts://` runs over rustls (ring provider) with the URL's CA file or the
+//! system roots; a broker certificate that fails verification ends the
+//! first connect at once instead of being retried until the timeout, since
+//! retrying cannot fix it.
 
 use crate::error::TransportError;
 use crate::latest_queue::LatestQueue;
 use crate::mqtt_url::{MqttScheme, MqttUrl};
-use rumqttc::{AsyncClient, Event, EventLoop, Packet, QoS};
+use rumqttc::{AsyncClient, ConnectionError, Event, EventLoop, Packet, QoS, TlsError};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -94,6 +99,9 @@ struct Shared {
     gate: Mutex<()>,
     counts: Counts,
     last_error: Mutex<Option<String>>,
+    /// Set when a connect attempt failed in a way retrying cannot fix (the
+    /// broker's certificate is not trusted, or it refused ours).
+    rejected: Mutex<Option<Rejection>>,
 }
 
 /// A connection to an MQTT broker, kept up in the background.
@@ -121,12 +129,19 @@ impl MqttLink {
         subscribe: &[String],
         options: MqttOptions,
     ) -> Result<MqttLink, TransportError> {
-        match url.scheme {
+        // Built before anything starts, so a bad CA or key file is reported
+        // as such and not as a failed handshake.
+        let tls = match url.scheme {
             MqttScheme::Embedded => return Err(TransportError::EmbeddedNeedsBroker),
-            MqttScheme::Tls => return Err(TransportError::TlsNotBuiltIn),
-            MqttScheme::Tcp => {}
-        }
+            MqttScheme::Tls => Some(crate::tls::client_config(url)?),
+            MqttScheme::Tcp => None,
+        };
         let mut mqtt = rumqttc::MqttOptions::new(client_id, url.host.clone(), url.port);
+        if let Some(config) = tls {
+            mqtt.set_transport(rumqttc::Transport::tls_with_config(
+                rumqttc::TlsConfiguration::Rustls(Arc::new(config)),
+            ));
+        }
         mqtt.set_keep_alive(options.keep_alive.max(Duration::from_secs(1)));
         mqtt.set_clean_session(true);
         if let Some(user) = &url.username {
@@ -149,6 +164,7 @@ impl MqttLink {
             gate: Mutex::new(()),
             counts: Counts::default(),
             last_error: Mutex::new(None),
+            rejected: Mutex::new(None),
         });
         let filters: Vec<String> = subscribe.to_vec();
         let tasks = vec![
@@ -173,18 +189,37 @@ impl MqttLink {
                 tracing::info!(broker = %url, client_id, "MQTT connected");
                 return Ok(link);
             }
-            if Instant::now() >= deadline {
-                let reason = link
-                    .shared
+            let last_error = || {
+                link.shared
                     .last_error
                     .lock()
                     .ok()
                     .and_then(|e| e.clone())
-                    .unwrap_or_else(|| "no answer".into());
+                    .unwrap_or_else(|| "no answer".into())
+            };
+            let rejected = link.shared.rejected.lock().ok().and_then(|r| *r);
+            if let Some(rejection) = rejected {
+                let hint = match rejection {
+                    Rejection::BrokerUntrusted if url.ca_file.is_none() => {
+                        "; if the broker's certificate is from a private CA, name it with ?ca=FILE"
+                    }
+                    Rejection::BrokerUntrusted => "",
+                    Rejection::ClientRefused if url.client_cert.is_none() => {
+                        "; the broker wants a client certificate: add &cert=FILE&key=FILE"
+                    }
+                    Rejection::ClientRefused => "",
+                };
                 return Err(TransportError::Connect {
                     host: url.host.clone(),
                     port: url.port,
-                    reason: format!("{reason} (after {:?})", options.connect_timeout),
+                    reason: format!("{}{hint}", last_error()),
+                });
+            }
+            if Instant::now() >= deadline {
+                return Err(TransportError::Connect {
+                    host: url.host.clone(),
+                    port: url.port,
+                    reason: format!("{} (after {:?})", last_error(), options.connect_timeout),
                 });
             }
             tokio::time::sleep(Duration::from_millis(10)).await;
@@ -309,11 +344,66 @@ async fn drive(
                 if let Ok(mut last) = shared.last_error.lock() {
                     *last = Some(error.to_string());
                 }
+                if let Some(rejection) = certificate_rejection(&error) {
+                    if let Ok(mut rejected) = shared.rejected.lock() {
+                        *rejected = Some(rejection);
+                    }
+                }
                 tokio::time::sleep(backoff).await;
                 backoff = (backoff * 2).min(options.max_backoff);
             }
         }
     }
+}
+
+/// A TLS certificate check that failed; retrying would fail the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rejection {
+    /// The broker's certificate (or host name) did not verify here.
+    BrokerUntrusted,
+    /// The broker refused our certificate, or our lack of one.
+    ClientRefused,
+}
+
+/// Whether a connection error is TLS refusing a certificate, and whose.
+/// Only the first connect gives up on it; a running link keeps retrying
+/// (a certificate may be renewed meanwhile).
+fn certificate_rejection(error: &ConnectionError) -> Option<Rejection> {
+    use rustls::AlertDescription as A;
+    if matches!(error, ConnectionError::Tls(TlsError::DNSName(_))) {
+        return Some(Rejection::BrokerUntrusted);
+    }
+    // The rustls::Error sits at different depths: in rumqttc's TLS error
+    // for the handshake, inside an io::Error (tokio-rustls) within its MQTT
+    // state error for an alert read after it. io::Error's `source` skips
+    // the error it wraps, so look into it by hand.
+    let mut next: Option<&(dyn std::error::Error + 'static)> = Some(error);
+    while let Some(e) = next {
+        let found = e.downcast_ref::<rustls::Error>().or_else(|| {
+            e.downcast_ref::<std::io::Error>()
+                .and_then(|io| io.get_ref())
+                .and_then(|inner| inner.downcast_ref::<rustls::Error>())
+        });
+        if let Some(tls) = found {
+            return match tls {
+                rustls::Error::InvalidCertificate(_) | rustls::Error::NoCertificatesPresented => {
+                    Some(Rejection::BrokerUntrusted)
+                }
+                rustls::Error::AlertReceived(
+                    A::BadCertificate
+                    | A::UnsupportedCertificate
+                    | A::CertificateRevoked
+                    | A::CertificateExpired
+                    | A::CertificateUnknown
+                    | A::UnknownCA
+                    | A::CertificateRequired,
+                ) => Some(Rejection::ClientRefused),
+                _ => None,
+            };
+        }
+        next = e.source();
+    }
+    None
 }
 
 /// Moves queued messages to the connection, dropping what is stale or

@@ -1,5 +1,6 @@
 //! MqttLink through the embedded broker: topics, QoS 0 delivery, and the
-//! errors for URLs this build cannot serve.
+//! errors for URLs that name no broker. (`mqtts://` is tested against
+//! mosquitto in mqtts_mosquitto.rs: rumqttd here has no TLS listener.)
 
 use std::net::{Ipv4Addr, SocketAddr};
 use std::time::Duration;
@@ -33,12 +34,7 @@ async fn publishes_reach_subscribers_through_the_embedded_broker() {
 }
 
 #[tokio::test]
-async fn urls_this_build_cannot_serve_say_why() {
-    let tls: MqttUrl = "mqtts://127.0.0.1:8883".parse().unwrap();
-    assert!(matches!(
-        MqttLink::connect(&tls, "x", &[]).await,
-        Err(TransportError::TlsNotBuiltIn)
-    ));
+async fn embedded_names_no_broker_to_connect_to() {
     let embedded: MqttUrl = "embedded".parse().unwrap();
     assert!(matches!(
         MqttLink::connect(&embedded, "x", &[]).await,

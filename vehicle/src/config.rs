@@ -12,9 +12,9 @@ use serde::Deserialize;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IoConfig {
-    /// `udp://ADDR:PORT` or `mqtt://HOST:PORT` / `embedded`.
+    /// `udp://ADDR:PORT`, `mqtt(s)://HOST:PORT` or `embedded`.
     pub bsm_in: Option<String>,
-    /// `udp://HOST:PORT` or `mqtt://HOST:PORT`.
+    /// `udp://HOST:PORT` or `mqtt(s)://HOST:PORT`.
     pub bsm_out: Option<String>,
     /// `raw` or `ifm` for UDP output.
     pub framing: String,

@@ -58,7 +58,7 @@ fn parse_bsm(what: &'static str, text: &str) -> Result<BsmEndpoint, EndpointErro
     let err = || EndpointError {
         what,
         given: text.to_string(),
-        expected: "udp://ADDR:PORT, mqtt://HOST[:PORT] or embedded",
+        expected: "udp://ADDR:PORT, mqtt://HOST[:PORT], mqtts://HOST[:PORT][?ca=FILE] or embedded",
     };
     if let Some(addr) = text.strip_prefix("udp://") {
         return addr.parse().map(BsmEndpoint::Udp).map_err(|_| err());
