@@ -7,14 +7,16 @@ use transport::MqttUrl;
 
 /// An endpoint string that does not parse.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("bad {what} endpoint {given:?}: expected {expected}")]
+#[error("bad {what} endpoint {given:?}: {}expected {expected}", reason.as_ref().map(|r| format!("{r}; ")).unwrap_or_default())]
 pub struct EndpointError {
     /// Which flag.
     pub what: &'static str,
-    /// What was given.
+    /// What was given (an MQTT URL's password elided).
     pub given: String,
     /// What forms are accepted.
     pub expected: &'static str,
+    /// What is wrong with it, when known.
+    pub reason: Option<String>,
 }
 
 /// Where BSMs come from or go to.
@@ -59,15 +61,24 @@ fn parse_bsm(what: &'static str, text: &str) -> Result<BsmEndpoint, EndpointErro
         what,
         given: text.to_string(),
         expected: "udp://ADDR:PORT, mqtt://HOST[:PORT], mqtts://HOST[:PORT][?ca=FILE] or embedded",
+        reason: None,
     };
     if let Some(addr) = text.strip_prefix("udp://") {
         return addr.parse().map(BsmEndpoint::Udp).map_err(|_| err());
     }
     if text.starts_with("mqtt://") || text.starts_with("mqtts://") || text == "embedded" {
-        return text
-            .parse::<MqttUrl>()
-            .map(BsmEndpoint::Mqtt)
-            .map_err(|_| err());
+        // The URL's own error says what is wrong and never shows a password.
+        return text.parse::<MqttUrl>().map(BsmEndpoint::Mqtt).map_err(|e| {
+            let (given, reason) = match e {
+                transport::TransportError::InvalidUrl { url, reason } => (url, reason),
+                other => ("(an MQTT URL)".to_string(), other.to_string()),
+            };
+            EndpointError {
+                given,
+                reason: Some(reason),
+                ..err()
+            }
+        });
     }
     Err(err())
 }
@@ -88,6 +99,7 @@ pub fn parse_gps(text: &str) -> Result<GpsEndpoint, EndpointError> {
         what: "--gps",
         given: text.to_string(),
         expected: "serial:/dev/ttyUSB0[@4800], gpsd://HOST:PORT or nmea-file:PATH",
+        reason: None,
     };
     if let Some(rest) = text.strip_prefix("serial:") {
         let (path, baud) = match rest.rsplit_once('@') {
@@ -128,6 +140,7 @@ pub fn parse_can(text: &str) -> Result<CanEndpoint, EndpointError> {
         what: "--can",
         given: text.to_string(),
         expected: "socketcan:IFACE or candump:PATH",
+        reason: None,
     };
     if let Some(iface) = text.strip_prefix("socketcan:") {
         // Linux interface names are at most 15 bytes.
@@ -203,5 +216,13 @@ mod tests {
         for bad in ["socketcan:", "socketcan:averyveryverylongname", "can0"] {
             assert!(parse_can(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_bad_mqtt_url_says_why_and_hides_the_password() {
+        let e = parse_bsm_in("mqtts://car:s3cret@broker:8883?cafile=ca.pem").unwrap_err();
+        let text = e.to_string();
+        assert!(text.contains("cafile"), "{text}");
+        assert!(!text.contains("s3cret"), "{text}");
     }
 }
