@@ -341,9 +341,9 @@ impl BridgeConfig {
 
     /// Reads a config file.
     pub fn load(path: &Path) -> Result<BridgeConfig, BridgeError> {
-        let text = std::fs::read_to_string(path).map_err(|source| BridgeError::ReadConfig {
+        let text = std::fs::read_to_string(path).map_err(|error| BridgeError::ReadConfig {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         BridgeConfig::from_toml(&text, base)

@@ -2,15 +2,18 @@
 
 /// A bridge that could not start, or stopped on a fault of its own (never
 /// on bad input from outside, which is counted and dropped).
+///
+/// Each message holds its cause in full and no variant exposes it as a
+/// `source`: the CLI prints the whole chain, which would say it twice.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
     /// The config file could not be read.
-    #[error("reading config {path}: {source}")]
+    #[error("reading config {path}: {error}")]
     ReadConfig {
         /// The file.
         path: String,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The config does not parse or makes no sense.
     #[error("config: {0}")]
@@ -20,23 +23,35 @@ pub enum BridgeError {
     Scenario(String),
     /// The simulator refused a step.
     #[error("simulator: {0}")]
-    Simulator(#[from] sim_adapter::SimError),
+    Simulator(sim_adapter::SimError),
     /// A transport could not be set up.
     #[error("transport: {0}")]
-    Transport(#[from] transport::TransportError),
+    Transport(transport::TransportError),
     /// A socket or file operation failed.
-    #[error("{what}: {source}")]
+    #[error("{what}: {error}")]
     Io {
         /// What was being done.
         what: String,
         /// Why it failed.
-        source: std::io::Error,
+        error: std::io::Error,
     },
+}
+
+impl From<sim_adapter::SimError> for BridgeError {
+    fn from(e: sim_adapter::SimError) -> Self {
+        BridgeError::Simulator(e)
+    }
+}
+
+impl From<transport::TransportError> for BridgeError {
+    fn from(e: transport::TransportError) -> Self {
+        BridgeError::Transport(e)
+    }
 }
 
 impl BridgeError {
     pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BridgeError {
         let what = what.into();
-        move |source| BridgeError::Io { what, source }
+        move |error| BridgeError::Io { what, error }
     }
 }
