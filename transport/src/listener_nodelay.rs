@@ -46,9 +46,10 @@ pub fn set_on_listener(addr: SocketAddr) -> std::io::Result<usize> {
     Ok(set)
 }
 
-/// TCP_NODELAY of every socket of this process bound to `addr`.
+/// Every socket of this process bound to `addr`: its peer (none for the
+/// listener) and its TCP_NODELAY.
 #[cfg(test)]
-pub(crate) fn nodelay_of_sockets_at(addr: SocketAddr) -> Vec<bool> {
+pub(crate) fn sockets_at(addr: SocketAddr) -> Vec<(Option<SocketAddr>, bool)> {
     let mut found = Vec::new();
     for entry in std::fs::read_dir("/proc/self/fd").unwrap() {
         let Ok(fd) = entry
@@ -63,7 +64,8 @@ pub(crate) fn nodelay_of_sockets_at(addr: SocketAddr) -> Vec<bool> {
         let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
         let socket = SockRef::from(&borrowed);
         if socket.local_addr().ok().and_then(|a| a.as_socket()) == Some(addr) {
-            found.push(socket.tcp_nodelay().unwrap_or(false));
+            let peer = socket.peer_addr().ok().and_then(|a| a.as_socket());
+            found.push((peer, socket.tcp_nodelay().unwrap_or(false)));
         }
     }
     found
