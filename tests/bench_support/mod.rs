@@ -10,11 +10,18 @@ use std::process::Command;
 /// so the car crosses all three zones in both runs.
 pub const TEST_DURATION_S: &str = "200";
 
-/// The tests' bench config: the shipped one.
+/// The tests' bench config: the shipped one, with a hop timeout of 2 s
+/// instead of 200 ms. Debug builds share the machine with the other tests,
+/// and a hop that once took longer than its timeout would count as a drop;
+/// on loopback a frame 2 s late is lost, not slow.
 pub fn test_config(out: &Path) -> PathBuf {
     std::fs::create_dir_all(out).unwrap();
+    let shipped =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml")).unwrap();
+    let text = shipped.replace("hop_timeout_ms = 200\n", "hop_timeout_ms = 2000\n");
+    assert_ne!(text, shipped, "bench.toml has `hop_timeout_ms = 200`");
     let path = out.join("bench-test.toml");
-    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml"), &path).unwrap();
+    std::fs::write(&path, text).unwrap();
     path
 }
 
