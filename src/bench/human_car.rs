@@ -118,16 +118,13 @@ impl HumanCar {
             return;
         };
         for line in &mut self.lines {
-            let on_approach = line
-                .approach
-                .project_within(lat, lon, APPROACH_HALF_WIDTH_M)
-                .filter(|p| {
-                    bsm.heading_deg.is_none_or(|heading| {
-                        let (_, along) = line.approach.point_at(p.distance_m);
-                        let diff = (heading - along).rem_euclid(360.0);
-                        diff.min(360.0 - diff) <= APPROACH_HEADING_TOLERANCE_DEG
-                    })
-                });
+            let on_approach = line.approach.project_along(
+                lat,
+                lon,
+                bsm.heading_deg,
+                APPROACH_HALF_WIDTH_M,
+                APPROACH_HEADING_TOLERANCE_DEG,
+            );
             match on_approach {
                 Some(p) => {
                     let to_line_m = line.approach.length_m() - p.distance_m;

@@ -146,14 +146,13 @@ impl LaneAhead {
 
     fn project(&self, bsm: &Bsm, route: &Route, now_ms: i64) -> Option<Seen> {
         let (lat, lon, v) = (bsm.latitude_deg?, bsm.longitude_deg?, bsm.speed_mps?);
-        let p = route.project_within(lat, lon, self.params.half_width_m)?;
-        if let Some(heading) = bsm.heading_deg {
-            let (_, route_heading) = route.point_at(p.distance_m);
-            let diff = (heading - route_heading).rem_euclid(360.0);
-            if diff.min(360.0 - diff) > self.params.heading_tolerance_deg {
-                return None;
-            }
-        }
+        let p = route.project_along(
+            lat,
+            lon,
+            bsm.heading_deg,
+            self.params.half_width_m,
+            self.params.heading_tolerance_deg,
+        )?;
         let at_ms = bsm
             .sec_mark_ms
             .and_then(|m| resolve_sec_mark(m, now_ms))

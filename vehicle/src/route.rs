@@ -309,6 +309,27 @@ impl Route {
         self.project_within(latitude_deg, longitude_deg, f64::INFINITY)
     }
 
+    /// [`Route::project_within`] for a vehicle moving along the route: a
+    /// `heading_deg` (degrees from north, when known) more than
+    /// `heading_tolerance_deg` off the route's direction there means it is
+    /// crossing or oncoming, and it is not projected.
+    pub fn project_along(
+        &self,
+        latitude_deg: f64,
+        longitude_deg: f64,
+        heading_deg: Option<f64>,
+        max_offset_m: f64,
+        heading_tolerance_deg: f64,
+    ) -> Option<Projection> {
+        let p = self.project_within(latitude_deg, longitude_deg, max_offset_m)?;
+        let along = |heading: f64| {
+            let (_, route_heading) = self.point_at(p.distance_m);
+            let diff = (heading - route_heading).rem_euclid(360.0);
+            diff.min(360.0 - diff) <= heading_tolerance_deg
+        };
+        heading_deg.is_none_or(along).then_some(p)
+    }
+
     /// Projects a WGS84 fix onto the nearest point of the route if that is
     /// at most `max_offset_m` away. Every BSM heard goes through this, so
     /// points far from the route, and segments far from the point, are
