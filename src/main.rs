@@ -12,6 +12,7 @@ mod record;
 mod replay;
 mod simulate;
 mod vehicle_cmd;
+mod wall_clock;
 
 /// Virtual traffic for a real connected automated vehicle.
 #[derive(Parser)]

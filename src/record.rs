@@ -7,7 +7,7 @@ use anyhow::Context;
 use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record, Transport};
 use std::net::UdpSocket;
 use std::process::ExitCode;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 /// Arguments of `vrbridge record`.
 #[derive(clap::Args)]
@@ -52,13 +52,6 @@ impl Writer {
     }
 }
 
-fn now_unix_us() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_micros() as i64)
-        .unwrap_or(0)
-}
-
 /// Runs the subcommand.
 pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let listen = parse_udp_url(&args.listen)?;
@@ -82,7 +75,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     while deadline.is_none_or(|d| Instant::now() < d) {
         match socket.recv_from(&mut buffer) {
             Ok((len, peer)) => {
-                let now = now_unix_us();
+                let now = crate::wall_clock::unix_us();
                 let record = Record::rx(now, Transport::Udp, local, peer, buffer[..len].to_vec());
                 writer.write(&record, now)?;
                 count += 1;
@@ -93,7 +86,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
                 ) =>
             {
-                writer.tick(now_unix_us())?;
+                writer.tick(crate::wall_clock::unix_us())?;
             }
             Err(e) => return Err(e).context("receiving"),
         }

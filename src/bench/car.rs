@@ -318,7 +318,7 @@ mod tests {
                 brake_noise_mps2: 0.0,
                 ..PlantConfig::default()
             },
-            human: HumanCar::new(&s, route.clone(), origin, 1).unwrap(),
+            human: HumanCar::new(&s, route.clone(), 1).unwrap(),
             start_m: 0.0,
             start_speed_mps: 10.0,
         })

@@ -15,7 +15,6 @@ use sim_adapter::w99::W99Noise;
 use sim_adapter::Scenario;
 use std::collections::HashMap;
 use vehicle::following::{LaneAhead, VehicleAhead};
-use vehicle::geodesy::GeoOrigin;
 use vehicle::route::{Route, RouteConfig, SpeedLimit};
 
 /// A priority-stream vehicle farther than this from its approach's centre
@@ -56,13 +55,9 @@ pub struct HumanCar {
 
 impl HumanCar {
     /// The scenario's human driver for its test route `route` (built from
-    /// the scenario, see `car_route`), placed at `origin`.
-    pub fn new(
-        scenario: &Scenario,
-        route: Route,
-        origin: GeoOrigin,
-        seed: u64,
-    ) -> anyhow::Result<HumanCar> {
+    /// the scenario, see `car_route`; the approaches are placed at its origin).
+    pub fn new(scenario: &Scenario, route: Route, seed: u64) -> anyhow::Result<HumanCar> {
+        let origin = *route.origin();
         let h = &scenario.human;
         let mut lines = Vec::new();
         for z in &scenario.zones {
@@ -235,6 +230,7 @@ impl HumanCar {
 mod tests {
     use super::*;
     use crate::bench::route::car_route;
+    use vehicle::geodesy::GeoOrigin;
 
     const ORIGIN: GeoOrigin = GeoOrigin {
         latitude_deg: 42.3,
@@ -263,7 +259,7 @@ mod tests {
         let route = car_route(&s, ORIGIN).unwrap();
         let lane = LaneAhead::new(Default::default());
         let line_m = s.zones[0].merging_zone_start_m;
-        let mut driver = HumanCar::new(&s, route, ORIGIN, 1).unwrap();
+        let mut driver = HumanCar::new(&s, route, 1).unwrap();
         let highway_route = driver.lines[0].approach.clone();
         let (mut d, mut v) = (line_m - 60.0, 10.0_f64);
         let mut stopped_at: Option<f64> = None;
@@ -303,7 +299,7 @@ mod tests {
     fn a_vehicle_on_the_test_route_is_not_a_priority_vehicle() {
         let s = Scenario::mcity_corridor();
         let route = car_route(&s, ORIGIN).unwrap();
-        let mut driver = HumanCar::new(&s, route.clone(), ORIGIN, 1).unwrap();
+        let mut driver = HumanCar::new(&s, route.clone(), 1).unwrap();
         driver.on_bsm(&bsm_on_approach(&route, 2, 120.0, 12.0), 0);
         assert_eq!(driver.priority_vehicles(), 0);
     }

@@ -126,13 +126,6 @@ pub(super) fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
     }
 }
 
-/// The wall clock, ms since the Unix epoch (0 if it is before 1970).
-pub(super) fn now_unix_ms() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_millis() as i64)
-}
-
 /// Runs the load test for `duration_s` wall seconds and writes `load.json`.
 pub async fn run(
     url: &MqttUrl,
@@ -225,7 +218,7 @@ pub async fn run(
             tokio::time::sleep_until((step_due + slice * j).into()).await;
             // This slice's vehicles: each vehicle keeps its phase in the step.
             let encode_started = Instant::now();
-            let unix_ms = now_unix_ms();
+            let unix_ms = crate::wall_clock::unix_ms();
             let frames: Vec<(usize, Vec<u8>)> = (j as usize..vehicles)
                 .step_by(SLICES_PER_STEP as usize)
                 .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok().map(|f| (i, f)))
@@ -267,6 +260,7 @@ pub async fn run(
         .lock()
         .map(|m| (m.0.clone(), m.1))
         .unwrap_or_default();
+    let rates = Rates::of(vehicles, sent, received, wall_s);
     let report = LoadReport {
         transport: Transport::Mqtt,
         broker: url.to_string(),
@@ -277,9 +271,9 @@ pub async fn run(
         late_steps,
         sent,
         received,
-        dropped: sent.saturating_sub(received),
-        target_per_s: (vehicles as f64) * f64::from(RATE_HZ),
-        received_per_s: received as f64 / wall_s.max(1e-9),
+        dropped: rates.dropped,
+        target_per_s: rates.target_per_s,
+        received_per_s: rates.received_per_s,
         senders: senders as u64,
         dropped_sender_queue: dropped_full,
         dropped_sender_stale: dropped_stale,
@@ -296,6 +290,27 @@ pub async fn run(
 }
 
 /// Writes `load.json` into `out`.
+/// The figures a load report derives from its counts.
+pub(super) struct Rates {
+    /// Sent and never received.
+    pub dropped: u64,
+    /// BSMs per second asked for (vehicles × rate).
+    pub target_per_s: f64,
+    /// BSMs per second received over the sending time.
+    pub received_per_s: f64,
+}
+
+impl Rates {
+    /// For `vehicles` at [`RATE_HZ`], `sent` and `received` over `wall_s`.
+    pub(super) fn of(vehicles: usize, sent: u64, received: u64, wall_s: f64) -> Rates {
+        Rates {
+            dropped: sent.saturating_sub(received),
+            target_per_s: (vehicles as f64) * f64::from(RATE_HZ),
+            received_per_s: received as f64 / wall_s.max(1e-9),
+        }
+    }
+}
+
 pub(super) fn write_report(report: &LoadReport, out: &Path) -> anyhow::Result<()> {
     let path = out.join("load.json");
     let bytes = serde_json::to_vec_pretty(report).context("serialising load.json")?;

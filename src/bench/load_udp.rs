@@ -35,7 +35,7 @@
 //! the socket are read back from `/proc/net/udp` and reported.
 
 use super::cpu::CpuWindow;
-use super::{bsm_of, now_unix_ms, write_report, LoadReport, Transport, RATE_HZ, SLICES_PER_STEP};
+use super::{bsm_of, write_report, LoadReport, Rates, Transport, RATE_HZ, SLICES_PER_STEP};
 use crate::bench::config::BenchConfig;
 use crate::bench::latency::HopLatency;
 use crate::bench::route::car_route;
@@ -232,7 +232,7 @@ impl CarPath {
 
     /// One control cycle as `vrbridge vehicle` runs it, CAN frames written.
     fn cycle(&mut self) {
-        let now_us = now_unix_us();
+        let now_us = crate::wall_clock::unix_us();
         let now_ms = now_us / 1000;
         self.safety.note_gps(now_ms);
         self.head_unit.on_gps(
@@ -280,12 +280,6 @@ impl CarPath {
     }
 }
 
-fn now_unix_us() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
-}
-
 /// What the receiving task measured.
 #[derive(Debug, Default)]
 struct Received {
@@ -319,7 +313,7 @@ async fn receive(
             // Counted by the receiver itself.
             continue;
         };
-        let now_ms = now_unix_ms();
+        let now_ms = crate::wall_clock::unix_ms();
         for frame in frames {
             out.frames += 1;
             let Some(bsm) = car.on_frame(&frame, now_ms) else {
@@ -444,7 +438,7 @@ pub async fn run(
             tokio::time::sleep_until((step_due + slice * j as u32).into()).await;
             // The "simulator" instant of this slice: its BSMs start being built.
             let built = Instant::now();
-            let unix_ms = now_unix_ms();
+            let unix_ms = crate::wall_clock::unix_ms();
             let frames: Vec<(usize, Vec<u8>)> = (j..vehicles)
                 .step_by(SLICES_PER_STEP as usize)
                 .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok().map(|f| (i, f)))
@@ -495,6 +489,7 @@ pub async fn run(
     details.slices_incomplete = slices_sent.saturating_sub(details.slices_completed);
     details.can_log = can_log;
     let received = got.frames;
+    let rates = Rates::of(vehicles, sent, received, wall_s);
     let report = LoadReport {
         transport: Transport::Udp,
         broker: format!("udp://{to}"),
@@ -505,9 +500,9 @@ pub async fn run(
         late_steps,
         sent,
         received,
-        dropped: sent.saturating_sub(received),
-        target_per_s: (vehicles as f64) * f64::from(RATE_HZ),
-        received_per_s: received as f64 / wall_s.max(1e-9),
+        dropped: rates.dropped,
+        target_per_s: rates.target_per_s,
+        received_per_s: rates.received_per_s,
         senders: 1,
         dropped_sender_queue: send_errors,
         dropped_sender_stale: 0,

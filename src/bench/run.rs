@@ -20,7 +20,7 @@ use sim_adapter::energy::EnergyModel;
 use sim_adapter::{Corridor, Mode, RunConfig, Scenario, SimReport, Simulator, SpeedTraces};
 use std::collections::HashMap;
 use std::net::SocketAddr;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use transport::{topics, MqttLink, MqttOptions, MqttUrl};
 use vehicle::geodesy::GeoOrigin;
 
@@ -106,12 +106,6 @@ pub struct RunInput<'a> {
 const BRIDGE_ADDR: ([u8; 4], u16) = ([127, 0, 0, 1], 49_001);
 const CAR_ADDR: ([u8; 4], u16) = ([127, 0, 0, 1], 49_002);
 
-fn unix_us_now() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
-}
-
 fn link_options() -> MqttOptions {
     MqttOptions {
         // Queues deep enough for a whole step; a stale backlog is still dropped.
@@ -181,7 +175,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         control: c.control,
         safety: c.safety,
         plant: c.plant,
-        human: HumanCar::new(scenario, route, geo_origin, c.seed.unwrap_or(scenario.seed))?,
+        human: HumanCar::new(scenario, route, c.seed.unwrap_or(scenario.seed))?,
         start_m: c.car.start_m,
         start_speed_mps: c.car.start_speed_mps,
     });
@@ -250,13 +244,13 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
                 .recorder
                 .write(
                     &Record::tx(
-                        unix_us_now(),
+                        crate::wall_clock::unix_us(),
                         Transport::Mqtt,
                         bridge_addr,
                         input.broker_addr,
                         f.frame.clone(),
                     ),
-                    unix_us_now(),
+                    crate::wall_clock::unix_us(),
                 )
                 .context("writing the recording")?;
             if bridge_rx.publish(topic, f.frame.clone()) {
@@ -307,13 +301,13 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
                         .recorder
                         .write(
                             &Record::tx(
-                                unix_us_now(),
+                                crate::wall_clock::unix_us(),
                                 Transport::Mqtt,
                                 car_addr,
                                 input.broker_addr,
                                 frame.clone(),
                             ),
-                            unix_us_now(),
+                            crate::wall_clock::unix_us(),
                         )
                         .context("writing the recording")?;
                     let sent_at = Instant::now();
@@ -351,7 +345,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     }
     input
         .recorder
-        .tick(unix_us_now())
+        .tick(crate::wall_clock::unix_us())
         .context("writing the recording")?;
 
     let sim = core.simulator();
