@@ -16,6 +16,7 @@
 //! zone in the length field (see DESIGN.md, VR packing), so it is configured.
 
 use crate::route::Route;
+use crate::traffic::insert_bounded;
 use j2735::{resolve_sec_mark, Bsm};
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -98,9 +99,6 @@ struct Seen {
     heard_ms: i64,
 }
 
-/// Most vehicles kept at once.
-pub const MAX_VEHICLES: usize = 1024;
-
 /// The vehicles heard in the car's lane.
 #[derive(Debug, Clone, Default)]
 pub struct LaneAhead {
@@ -124,17 +122,7 @@ impl LaneAhead {
         let in_lane = self.project(bsm, route, now_ms);
         match in_lane {
             Some(seen) => {
-                if self.vehicles.len() >= MAX_VEHICLES && !self.vehicles.contains_key(&id) {
-                    let stalest = self
-                        .vehicles
-                        .iter()
-                        .min_by_key(|(_, s)| s.heard_ms)
-                        .map(|(k, _)| *k);
-                    if let Some(k) = stalest {
-                        self.vehicles.remove(&k);
-                    }
-                }
-                self.vehicles.insert(id, seen);
+                insert_bounded(&mut self.vehicles, id, seen, |s| s.heard_ms);
                 true
             }
             None => {

@@ -39,6 +39,26 @@ pub enum Ignored {
 /// Most virtual vehicles kept at once (a simulator's corridor holds far fewer).
 pub const MAX_VEHICLES: usize = 1024;
 
+/// Inserts `value` under `id` into a table of at most [`MAX_VEHICLES`]
+/// senders: a flood of new ids evicts the longest-silent one (`heard_ms`).
+pub(crate) fn insert_bounded<V>(
+    table: &mut HashMap<[u8; 4], V>,
+    id: [u8; 4],
+    value: V,
+    heard_ms: impl Fn(&V) -> i64,
+) {
+    if table.len() >= MAX_VEHICLES && !table.contains_key(&id) {
+        let stalest = table
+            .iter()
+            .min_by_key(|(_, v)| heard_ms(v))
+            .map(|(k, _)| *k);
+        if let Some(k) = stalest {
+            table.remove(&k);
+        }
+    }
+    table.insert(id, value);
+}
+
 /// The virtual vehicles heard recently.
 #[derive(Debug, Clone, Default)]
 pub struct Traffic {
@@ -63,18 +83,8 @@ impl Traffic {
         let (Some(ttm_s), Some(distance_m)) = (tag.time_to_merge_s, tag.distance_to_mz_m) else {
             return Err(Ignored::IncompleteTag);
         };
-        if self.vehicles.len() >= MAX_VEHICLES && !self.vehicles.contains_key(&bsm.temporary_id) {
-            // Bounded: a flood of new ids evicts the longest-silent vehicle.
-            let stalest = self
-                .vehicles
-                .values()
-                .min_by_key(|v| v.heard_ms)
-                .map(|v| v.temporary_id);
-            if let Some(id) = stalest {
-                self.vehicles.remove(&id);
-            }
-        }
-        self.vehicles.insert(
+        insert_bounded(
+            &mut self.vehicles,
             bsm.temporary_id,
             VirtualVehicle {
                 temporary_id: bsm.temporary_id,
@@ -84,6 +94,7 @@ impl Traffic {
                 speed_mps: bsm.speed_mps,
                 heard_ms: now_ms,
             },
+            |v| v.heard_ms,
         );
         Ok(())
     }
