@@ -211,3 +211,55 @@ async fn mosquitto_killed_and_restarted_mid_run() {
     assert!(s["sent"]["mqtt"].as_u64().unwrap() > 0, "{s:#}");
     assert_eq!(s["stopped_by"], "duration");
 }
+
+/// The bridge's first BSMs carry the time they are sent, even when its
+/// broker took a while to answer: the UTC of the live start is taken after
+/// the transports are up (it was taken before, so every secMark lagged by
+/// the connect time).
+#[tokio::test]
+async fn bsms_are_stamped_now_after_a_slow_broker_connect() {
+    let port = free_tcp_port();
+    let stats_path = temp_path("mqtt-slow-connect-stats.json");
+    let config = write_config(
+        "mqtt-slow-connect.toml",
+        "[simulator]\nwarmup_s = 60.0\n\n[clock]\nduration_s = 4.0\n\n[mqtt]\nprefix = \"sc\"\n",
+    );
+    let url = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_bridge(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--mqtt",
+            &url,
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        "mqtt-slow-connect.log",
+    );
+    // The broker comes up 2 s after the bridge started connecting to it.
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let broker = Mosquitto::start(port);
+    let mut car = connect_retrying(port, "test-car-slow", &topics::virtual_filter("sc")).await;
+    let mut seen = 0;
+    let mut oldest_ms = 0i64;
+    let until = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < until {
+        if let Ok(Some((t, p))) = tokio::time::timeout(Duration::from_millis(50), car.recv()).await
+        {
+            oldest_ms = oldest_ms.max(age_ms(check_virtual("sc", &t, &p)));
+            seen += 1;
+        }
+    }
+    let status = tokio::task::spawn_blocking(move || {
+        wait(child, Duration::from_secs(30), "mqtt-slow-connect.log")
+    })
+    .await
+    .unwrap();
+    drop(broker);
+    assert!(status.success(), "{}", log_of("mqtt-slow-connect.log"));
+    assert!(seen >= 10, "only {seen} messages");
+    assert!(
+        oldest_ms < 1000,
+        "a BSM stamped {oldest_ms} ms before it arrived"
+    );
+}

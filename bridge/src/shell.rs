@@ -197,17 +197,6 @@ pub async fn run(
     } = setup::simulator(&config)?;
     let live_start_s = sim.time_s();
     let virtual_clock = config.clock.virtual_clock;
-    let clock = if virtual_clock {
-        SimClock::new(setup::virtual_epoch_unix_ms(&config)?)
-    } else {
-        // Field mode: live start is now, UTC.
-        SimClock::new(now_utc_ms() - (live_start_s * 1000.0).round() as i64)
-    };
-    let core_config = CoreConfig {
-        id_prefix: config.bsm.id_prefix,
-        car_timeout_s: config.bsm.car_timeout_s,
-    };
-    let mut core = BridgeCore::new(sim, clock, origin, core_config);
 
     let output = open_udp_output(&config).await?;
     let input = open_udp_input(&config).await?;
@@ -245,7 +234,21 @@ pub async fn run(
     }
     let end_s = config.clock.duration_s.map(|d| live_start_s + d);
     let mut pacer = Pacer::new(step_s, config.clock.late_after_s);
+    // The UTC of the live start and the pacer's start are taken together,
+    // after the transports are up: an epoch taken before a slow broker
+    // connect would stamp every BSM (secMark) that much in the past.
+    let clock = if virtual_clock {
+        SimClock::new(setup::virtual_epoch_unix_ms(&config)?)
+    } else {
+        // Field mode: live start is now, UTC.
+        SimClock::new(now_utc_ms() - (live_start_s * 1000.0).round() as i64)
+    };
     let wall_start = Instant::now();
+    let core_config = CoreConfig {
+        id_prefix: config.bsm.id_prefix,
+        car_timeout_s: config.bsm.car_timeout_s,
+    };
+    let mut core = BridgeCore::new(sim, clock, origin, core_config);
     let mut virtual_index: u64 = 0;
     let mut late_log = LogLimiter::default();
     let mut send_log = LogLimiter::default();
