@@ -56,35 +56,10 @@ pub struct BridgeArgs {
     /// Write the counters as JSON to FILE at exit.
     #[arg(long)]
     stats_json: Option<PathBuf>,
-    /// Log level: error, warn, info, debug, trace.
-    #[arg(long, default_value = "info")]
-    log: String,
-}
-
-fn init_logging(level: &str) -> anyhow::Result<()> {
-    use tracing_subscriber::prelude::*;
-    let level: tracing::Level = level
-        .parse()
-        .with_context(|| format!("--log {level}: expected error, warn, info, debug or trace"))?;
-    // rumqttd and rumqttc are chatty at info; keep them to warnings.
-    let filter = tracing_subscriber::filter::Targets::new()
-        .with_default(level)
-        .with_target("rumqttd", tracing::Level::WARN)
-        .with_target("rumqttc", tracing::Level::WARN);
-    let _ = tracing_subscriber::registry()
-        .with(
-            tracing_subscriber::fmt::layer()
-                .with_writer(std::io::stderr)
-                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr())),
-        )
-        .with(filter)
-        .try_init();
-    Ok(())
 }
 
 /// Runs the subcommand.
 pub fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
-    init_logging(&args.log)?;
     let mut config = match &args.config {
         Some(path) => BridgeConfig::load(path)?,
         None => BridgeConfig::default(),

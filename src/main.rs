@@ -8,6 +8,7 @@ mod bridge_cmd;
 mod decode;
 mod encode;
 mod input;
+mod logging;
 mod record;
 mod replay;
 mod simulate;
@@ -18,6 +19,10 @@ mod wall_clock;
 #[derive(Parser)]
 #[command(name = "vrbridge", version, about)]
 struct Cli {
+    /// Log level on stderr: error, warn, info, debug or trace
+    /// [default: warn for bench, decode, encode and simulate; info for the others].
+    #[arg(long, global = true, value_name = "LEVEL")]
+    log: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -44,6 +49,18 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The batch commands print their own results; the long-running ones
+    // report what goes on.
+    let default_level = match cli.command {
+        Command::Bench(_) | Command::Decode(_) | Command::Encode(_) | Command::Simulate(_) => {
+            "warn"
+        }
+        _ => "info",
+    };
+    if let Err(err) = logging::init(cli.log.as_deref().unwrap_or(default_level)) {
+        eprintln!("error: {err:#}");
+        return ExitCode::FAILURE;
+    }
     let result = match cli.command {
         Command::Decode(args) => decode::run(args),
         Command::Encode(args) => encode::run(args),

@@ -57,9 +57,6 @@ pub struct BenchArgs {
     /// Directory of the report.
     #[arg(long, value_name = "DIR", default_value = "bench-out")]
     out: PathBuf,
-    /// Log level: error, warn, info, debug or trace.
-    #[arg(long, value_name = "LEVEL", default_value = "warn")]
-    log: String,
     /// Load test instead: N synthetic virtual vehicles' BSMs at 10 Hz through
     /// the broker (or over UDP, see --transport), measuring throughput,
     /// latency and CPU.
@@ -72,27 +69,8 @@ pub struct BenchArgs {
     transport: Option<load::Transport>,
 }
 
-fn init_logging(level: &str) -> anyhow::Result<()> {
-    use tracing_subscriber::prelude::*;
-    let level: tracing::Level = level
-        .parse()
-        .with_context(|| format!("--log {level}: expected error, warn, info, debug or trace"))?;
-    // The clients are chatty at info; keep them to warnings. The embedded
-    // broker logs its own readiness probe as an error: silence it.
-    let filter = tracing_subscriber::filter::Targets::new()
-        .with_default(level)
-        .with_target("rumqttd", tracing_subscriber::filter::LevelFilter::OFF)
-        .with_target("rumqttc", tracing::Level::WARN);
-    let _ = tracing_subscriber::registry()
-        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
-        .with(filter)
-        .try_init();
-    Ok(())
-}
-
 /// Runs the subcommand.
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
-    init_logging(&args.log)?;
     let mut config = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
