@@ -1,14 +1,16 @@
 //! `vrbridge vehicle`: the in-car head unit. Reads a config TOML (route,
 //! zones, tuning), lets flags override its I/O, runs until `--duration`
-//! passes and optionally writes the run's counters as JSON.
+//! passes or it is interrupted (SIGINT, SIGTERM), and on every way out —
+//! an error at start included — prints a summary line and writes the run's
+//! counters as JSON when asked.
 
 use anyhow::Context as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 use vehicle::config::Config;
-use vehicle::shell::endpoints::{parse_bsm_in, parse_bsm_out, parse_can, parse_gps};
-use vehicle::shell::{run_blocking, Framing, RunOptions};
+use vehicle::shell::endpoints::{parse_allow, parse_bsm_in, parse_bsm_out, parse_can, parse_gps};
+use vehicle::shell::{run_until, Framing, RunOptions, RunStats};
 
 /// Arguments of `vrbridge vehicle`.
 #[derive(clap::Args)]
@@ -21,6 +23,11 @@ pub struct VehicleArgs {
     /// mqtts://HOST[:PORT][?ca=FILE] or embedded.
     #[arg(long)]
     bsm_in: Option<String>,
+    /// Senders a udp:// --bsm-in takes datagrams from: IP addresses or
+    /// networks, comma-separated (e.g. 192.168.1.20,10.0.0.0/24); others are
+    /// counted and dropped. Replaces the config's `io.bsm_in_allow`.
+    #[arg(long, value_name = "ADDR,...")]
+    bsm_in_allow: Option<String>,
     /// The car's own BSM: udp://HOST:PORT (to the OBU) or mqtt(s)://HOST[:PORT] / embedded.
     #[arg(long)]
     bsm_out: Option<String>,
@@ -41,8 +48,7 @@ pub struct VehicleArgs {
     stats_json: Option<PathBuf>,
 }
 
-/// Runs the subcommand.
-pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
+fn options(args: &VehicleArgs) -> anyhow::Result<RunOptions> {
     let text = std::fs::read_to_string(&args.config)
         .with_context(|| format!("reading {}", args.config.display()))?;
     let config = Config::parse(&text).with_context(|| format!("in {}", args.config.display()))?;
@@ -51,6 +57,11 @@ pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
     let bsm_in = pick(&args.bsm_in, &io.bsm_in)
         .map(|s| parse_bsm_in(&s))
         .transpose()?;
+    let bsm_in_allow = match &args.bsm_in_allow {
+        Some(text) => parse_allow(text)?,
+        None => parse_allow(&io.bsm_in_allow.join(","))
+            .with_context(|| format!("io.bsm_in_allow in {}", args.config.display()))?,
+    };
     let bsm_out = pick(&args.bsm_out, &io.bsm_out)
         .map(|s| parse_bsm_out(&s))
         .transpose()?;
@@ -72,31 +83,79 @@ pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     if gps.is_none() {
-        eprintln!("warning: no --gps: the watchdog keeps the command in safe mode");
+        tracing::warn!("no --gps: the watchdog keeps the command in safe mode");
     }
-    let stats = run_blocking(RunOptions {
+    Ok(RunOptions {
         config,
         bsm_in,
+        bsm_in_allow,
         bsm_out,
         framing,
         gps,
         can,
         duration,
     })
-    .context("running the head unit")?;
-    eprintln!(
-        "vehicle: {} cycles, {} CAN frames, {} GPS fixes, {} BSM frames ({} dropped), {} own BSMs; cycle p99 {} µs",
-        stats.cycles,
-        stats.can_frames,
-        stats.gps_fixes,
-        stats.bsm_frames,
-        stats.bsm_dropped + stats.bsm_undecodable,
-        stats.own_bsm_sent,
-        stats.cycle_us.p99
-    );
-    if let Some(path) = &args.stats_json {
-        let json = serde_json::to_string_pretty(&stats)?;
-        std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))?;
+}
+
+/// Completes on SIGINT or SIGTERM (a service manager stops with SIGTERM).
+async fn interrupted() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
     }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+fn write_stats(path: &Path, stats: &RunStats) -> anyhow::Result<()> {
+    let json = serde_json::to_string_pretty(stats)?;
+    std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs the subcommand.
+pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let outcome = match options(&args) {
+        Ok(options) => runtime.block_on(run_until(options, interrupted())),
+        Err(error) => {
+            // Nothing ran, but whoever reads the stats file learns that.
+            if let Some(path) = &args.stats_json {
+                write_stats(path, &RunStats::default())?;
+            }
+            eprintln!("{}", RunStats::default().summary());
+            return Err(error);
+        }
+    };
+    let (stats, error) = match outcome {
+        Ok(stats) => (stats, None),
+        Err(failure) => (*failure.stats, Some(failure.error)),
+    };
+    eprintln!("{}", stats.summary());
+    let written = args
+        .stats_json
+        .as_deref()
+        .map(|path| write_stats(path, &stats))
+        .transpose();
+    if let Some(error) = error {
+        // The messages carry their OS error already: no cause chain to add.
+        anyhow::bail!("running the head unit: {error}");
+    }
+    written?;
     Ok(ExitCode::SUCCESS)
 }

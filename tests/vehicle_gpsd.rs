@@ -1,70 +1,84 @@
 //! GPS through a real gpsd: `gpsfake` (Debian package gpsd) plays the car
 //! model's NMEA to a gpsd on a free port, and `vrbridge vehicle --gps
-//! gpsd://...` reads its JSON TPV reports. Skipped, visibly, without gpsfake.
+//! gpsd://...` reads its JSON TPV reports; a gpsd that goes away mid-run
+//! is reconnected to when it is back. Skipped, visibly, without gpsfake.
 
-use std::net::TcpListener;
+mod vehicle_support;
+
+use std::net::{TcpListener, TcpStream};
 use std::path::Path;
-use std::process::{Command, Stdio};
-use vehicle::config::Config;
-use vehicle::plant::Plant;
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const T0_MS: i64 = 1_702_566_000_000;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use vehicle_support::{
+    drive_nmea, read_candump, read_stats, vehicle, work_dir, Order, StderrLines,
+};
 
 fn on_path(tool: &str, path: &str) -> bool {
     path.split(':')
         .any(|dir| Path::new(dir).join(tool).is_file())
 }
 
-#[test]
-fn head_unit_reads_fixes_from_gpsd_fed_by_gpsfake() {
-    // gpsfake starts gpsd, which Debian installs in /usr/sbin.
+/// PATH with /usr/sbin (where Debian installs gpsd), or None (and a
+/// SKIPPED line) without gpsfake and gpsd.
+fn gps_path() -> Option<String> {
     let path = format!(
         "{}:/usr/sbin:/sbin",
         std::env::var("PATH").unwrap_or_default()
     );
     if !on_path("gpsfake", &path) || !on_path("gpsd", &path) {
         eprintln!("SKIPPED: gpsfake/gpsd not installed (Debian packages gpsd, gpsd-clients)");
-        return;
+        return None;
     }
-    let dir = std::env::temp_dir().join(format!("vrbridge-vehicle-gpsd-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let config = Config::parse(include_str!("../vehicle/examples/mcity.toml")).unwrap();
-    let route = config.route().unwrap();
-    let mut plant = Plant::new(config.plant, 20.0, 15.0);
-    let mut nmea = String::new();
-    for k in 0..100 {
-        nmea.push_str(&plant.nmea(&route, T0_MS + k * 100).concat());
-        for _ in 0..5 {
-            plant.step(15.0, 0.02);
-        }
-    }
-    let log = dir.join("car.nmea");
-    std::fs::write(&log, nmea).unwrap();
-    let port = TcpListener::bind("127.0.0.1:0")
+    Some(path)
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
         .unwrap()
-        .port();
+        .port()
+}
 
-    // `timeout` guarantees gpsfake (and the gpsd it started) go away even
-    // if this test dies; SIGTERM lets gpsfake stop its gpsd.
-    let mut gpsfake = Command::new("timeout")
-        .args(["30", "gpsfake", "-q", "-c", "0.03", "-P", &port.to_string()])
-        .arg(&log)
-        .env("PATH", &path)
+/// gpsfake feeding `log` to a gpsd on `port`, once it accepts connections
+/// (the head unit refuses to start without its GPS). `timeout` guarantees
+/// gpsfake (and the gpsd it started) go away even if this test dies.
+fn start_gpsfake(path: &str, log: &Path, port: u16) -> Child {
+    let child = Command::new("timeout")
+        .args(["40", "gpsfake", "-q", "-c", "0.03", "-P", &port.to_string()])
+        .arg(log)
+        .env("PATH", path)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("gpsfake starts");
+    let deadline = Instant::now() + Duration::from_secs(15);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < deadline, "gpsd never listened on {port}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    child
+}
+
+/// SIGTERM lets gpsfake stop its gpsd.
+fn stop_gpsfake(mut child: Child) {
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let _ = child.wait();
+}
+
+#[test]
+fn head_unit_reads_fixes_from_gpsd_fed_by_gpsfake() {
+    let Some(path) = gps_path() else { return };
+    let dir = work_dir("gpsd");
+    let log = dir.join("car.nmea");
+    std::fs::write(&log, drive_nmea(20.0, 15.0, 100, Order::GgaRmcVtg)).unwrap();
+    let port = free_port();
+    let gpsfake = start_gpsfake(&path, &log, port);
 
     let stats_path = dir.join("stats.json");
-    let status = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
-        .arg("vehicle")
-        .arg("--config")
-        .arg(Path::new(ROOT).join("vehicle/examples/mcity.toml"))
-        .arg("--gps")
-        .arg(format!("gpsd://127.0.0.1:{port}"))
+    let status = vehicle(&["--gps", &format!("gpsd://127.0.0.1:{port}")])
         .arg("--can")
         .arg(format!("candump:{}", dir.join("can.log").display()))
         .args(["--duration", "5"])
@@ -72,14 +86,10 @@ fn head_unit_reads_fixes_from_gpsd_fed_by_gpsfake() {
         .arg(&stats_path)
         .status()
         .expect("vrbridge runs");
-    let _ = Command::new("kill")
-        .args(["-TERM", &gpsfake.id().to_string()])
-        .status();
-    let _ = gpsfake.wait();
+    stop_gpsfake(gpsfake);
     assert!(status.success());
 
-    let stats: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
+    let stats = read_stats(&stats_path);
     let fixes = stats["gps"]["gpsd_fixes"].as_u64().unwrap();
     assert!(fixes >= 10, "TPV reports from gpsd: {stats}");
     assert!(stats["head_unit"]["gps_fixes"].as_u64().unwrap() >= 10);
@@ -89,4 +99,68 @@ fn head_unit_reads_fixes_from_gpsd_fed_by_gpsfake() {
         "the route position came from gpsd's fixes: {d}"
     );
     println!("gpsd delivered {fixes} TPV fixes; head unit at {d:.1} m");
+}
+
+#[test]
+fn fixes_resume_when_gpsd_comes_back() {
+    let Some(path) = gps_path() else { return };
+    let dir = work_dir("gpsd-restart");
+    let log = dir.join("car.nmea");
+    std::fs::write(&log, drive_nmea(20.0, 15.0, 300, Order::GgaRmcVtg)).unwrap();
+    let port = free_port();
+    let first = start_gpsfake(&path, &log, port);
+
+    let can_log = dir.join("can.log");
+    let stats_path = dir.join("stats.json");
+    let mut child = vehicle(&["--gps", &format!("gpsd://127.0.0.1:{port}")])
+        .arg("--can")
+        .arg(format!("candump:{}", can_log.display()))
+        .args(["--duration", "10", "--stats-json"])
+        .arg(&stats_path)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("vrbridge runs");
+    let stderr = StderrLines::of(&mut child);
+    std::thread::sleep(Duration::from_secs(3));
+    stop_gpsfake(first);
+    std::thread::sleep(Duration::from_secs(2));
+    let second = start_gpsfake(&path, &log, port);
+    let status = child.wait().unwrap();
+    stop_gpsfake(second);
+    let err = stderr.all();
+    assert!(status.success(), "{err}");
+
+    for line in err.lines().filter(|l| l.contains("GPS source")) {
+        println!("{line}");
+    }
+    for needle in ["GPS source lost", "GPS source back"] {
+        assert!(err.contains(needle), "no {needle:?} in {err}");
+    }
+    let stats = read_stats(&stats_path);
+    assert!(stats["gps"]["lost"].as_u64().unwrap() >= 1, "{stats}");
+    assert!(stats["gps"]["reopened"].as_u64().unwrap() >= 1, "{stats}");
+    // The head unit's own view, as the ECU sees it: GPS fresh, then stale
+    // while gpsd is gone, then fresh again.
+    let fresh: Vec<bool> = read_candump(&can_log)
+        .iter()
+        .filter(|f| f.name == "VRB_Status")
+        .map(|f| f.get("GpsFresh") == 1.0)
+        .collect();
+    let first_fresh = fresh.iter().position(|f| *f).expect("GPS was fresh");
+    let stale_after = first_fresh
+        + fresh[first_fresh..]
+            .iter()
+            .position(|f| !*f)
+            .expect("GPS went stale when gpsd stopped");
+    let back = fresh[stale_after..]
+        .iter()
+        .position(|f| *f)
+        .expect("GPS was fresh again after gpsd came back");
+    // At 50 Hz: stale for at least the second gpsd's start-up.
+    assert!(back > 50, "stale for {back} cycles only");
+    let fresh_at_end = fresh[stale_after + back..].iter().filter(|f| **f).count();
+    assert!(
+        fresh_at_end > 100,
+        "fixes resumed: {fresh_at_end} fresh cycles"
+    );
 }

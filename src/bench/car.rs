@@ -6,6 +6,7 @@
 use super::human_car::HumanCar;
 use j2735::{Bsm, VrTag};
 use vehicle::gps::nmea_in::NmeaDecoder;
+use vehicle::gps::GpsLatest;
 use vehicle::head_unit::{ControlParams, HeadUnit};
 use vehicle::own_bsm::{own_bsm, OwnState};
 use vehicle::plant::{Plant, PlantConfig};
@@ -99,8 +100,7 @@ pub struct Car {
     nmea: NmeaDecoder,
     /// Last position and course the receiver reported (sentences carry
     /// different fields: VTG has no position, GGA no course).
-    last_position_deg: Option<(f64, f64)>,
-    last_course_deg: Option<f64>,
+    gps_latest: GpsLatest,
     msg_count: u8,
     counters: CarCounters,
 }
@@ -119,8 +119,7 @@ impl Car {
             safety,
             plant,
             nmea: NmeaDecoder::new(),
-            last_position_deg: None,
-            last_course_deg: None,
+            gps_latest: GpsLatest::default(),
             msg_count: 0,
             counters: CarCounters::default(),
         }
@@ -178,12 +177,7 @@ impl Car {
                 self.counters.gps_fixes += 1;
                 self.safety.note_gps(unix_ms);
                 self.head_unit.on_gps(&fix, unix_ms);
-                if let Some(p) = fix.latitude_deg.zip(fix.longitude_deg) {
-                    self.last_position_deg = Some(p);
-                }
-                if fix.course_deg.is_some() {
-                    self.last_course_deg = fix.course_deg;
-                }
+                self.gps_latest.on_fix(&fix, unix_ms);
             }
         }
     }
@@ -281,9 +275,9 @@ impl Car {
             msg_count: self.msg_count,
             temporary_id: self.temporary_id(),
             now_ms,
-            position_deg: self.last_position_deg,
+            position_deg: self.gps_latest.position_deg(),
             speed_mps: self.head_unit.speed_mps(),
-            heading_deg: self.last_course_deg,
+            heading_deg: self.gps_latest.course_deg(now_ms),
             tag,
         });
         self.msg_count = (self.msg_count + 1) % 128;

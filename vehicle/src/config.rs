@@ -14,6 +14,9 @@ use serde::Deserialize;
 pub struct IoConfig {
     /// `udp://ADDR:PORT`, `mqtt(s)://HOST:PORT` or `embedded`.
     pub bsm_in: Option<String>,
+    /// Senders a UDP `bsm_in` takes datagrams from: addresses or networks
+    /// (`"192.168.1.20"`, `"10.0.0.0/24"`); empty takes any sender.
+    pub bsm_in_allow: Vec<String>,
     /// `udp://HOST:PORT` or `mqtt(s)://HOST:PORT`.
     pub bsm_out: Option<String>,
     /// `raw` or `ifm` for UDP output.
@@ -36,6 +39,7 @@ impl Default for IoConfig {
     fn default() -> Self {
         IoConfig {
             bsm_in: None,
+            bsm_in_allow: Vec::new(),
             bsm_out: None,
             framing: "raw".into(),
             gps: None,
@@ -93,6 +97,13 @@ impl Config {
                 "io.can_rate_hz and io.bsm_rate_hz must be in (0, 1000]".into(),
             ));
         }
+        for entry in &config.io.bsm_in_allow {
+            crate::shell::endpoints::parse_allow_entry(entry).map_err(|_| {
+                ConfigError::Invalid(format!(
+                    "io.bsm_in_allow: {entry:?} is not an IP address or network (ADDR or ADDR/PREFIX)"
+                ))
+            })?;
+        }
         config.safety.check().map_err(ConfigError::Invalid)?;
         config
             .control
@@ -134,6 +145,12 @@ mod tests {
         assert!(Config::parse(&format!("{base}\n[bogus]\nx = 1\n")).is_err());
         let bad = base.replace("can_rate_hz = 50.0", "can_rate_hz = 0.0");
         assert!(Config::parse(&bad).is_err());
+        let bad = base.replace("[io]\n", "[io]\nbsm_in_allow = [\"10.0.0.0/33\"]\n");
+        let e = Config::parse(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("io.bsm_in_allow") && e.contains("10.0.0.0/33"),
+            "{e}"
+        );
         let bad = base.replace("other_length_m = 5.0", "other_length_m = -1.0");
         assert_ne!(bad, base);
         assert!(Config::parse(&bad).is_err());

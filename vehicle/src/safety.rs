@@ -175,6 +175,8 @@ pub struct SafetyLayer {
     speed_mps: f64,
     accel_mps2: f64,
     mode: Mode,
+    /// Has been active at least once.
+    engaged: bool,
     counters: SafetyCounters,
 }
 
@@ -192,6 +194,7 @@ impl SafetyLayer {
             speed_mps: 0.0,
             accel_mps2: 0.0,
             mode: Mode::Safe,
+            engaged: false,
             counters: SafetyCounters::default(),
         }
     }
@@ -222,6 +225,20 @@ impl SafetyLayer {
         if speed_mps.is_finite() && speed_mps >= 0.0 {
             self.speed_mps = speed_mps;
         }
+    }
+
+    /// The car's measured speed (GPS). Until the layer first goes active
+    /// the command follows it, so engaging on a moving car starts from the
+    /// car's speed instead of commanding 0 and ramping up from there.
+    pub fn note_measured_speed(&mut self, speed_mps: f64) {
+        if !self.engaged {
+            self.seed_speed(speed_mps);
+        }
+    }
+
+    /// True once the layer has been active (followed the head unit).
+    pub fn engaged(&self) -> bool {
+        self.engaged
     }
 
     fn stale(last_ms: Option<i64>, now_ms: i64, after_ms: i64) -> bool {
@@ -255,6 +272,7 @@ impl SafetyLayer {
             self.counters.safe_entries += 1;
         }
         self.mode = mode;
+        self.engaged |= mode == Mode::Active;
 
         let limit = if request.limit_mps.is_finite() {
             request.limit_mps.max(0.0)
@@ -362,6 +380,27 @@ mod tests {
                 s.apply(&req, t)
             })
             .collect()
+    }
+
+    #[test]
+    fn engaging_on_a_moving_car_starts_from_its_measured_speed_once() {
+        let mut s = SafetyLayer::new(SafetyConfig::default());
+        let req = Request {
+            speed_mps: 12.0,
+            limit_mps: 17.88,
+            ahead: None,
+        };
+        // Before it has inputs, the command follows the measured speed.
+        s.note_measured_speed(12.0);
+        assert!(!s.engaged());
+        let first = run(&mut s, 0, 1, req, true)[0];
+        assert_eq!(first.mode, Mode::Active);
+        assert!(s.engaged());
+        assert!((first.speed_mps - 12.0).abs() < 0.05, "{first:?}");
+        // Engaged, the measurement no longer moves the command.
+        s.note_measured_speed(3.0);
+        let next = run(&mut s, CYCLE_MS, 1, req, true)[0];
+        assert!((next.speed_mps - 12.0).abs() < 0.05, "{next:?}");
     }
 
     #[test]

@@ -46,6 +46,7 @@ async fn bsms_in_and_own_bsms_out_over_mqtt() {
     let head_unit = tokio::spawn(run(RunOptions {
         config: config.clone(),
         bsm_in: Some(BsmEndpoint::Mqtt(url.clone())),
+        bsm_in_allow: Vec::new(),
         bsm_out: Some(BsmEndpoint::Mqtt(url.clone())),
         framing: Framing::Raw,
         gps: Some(GpsEndpoint::NmeaFile(nmea_path)),

@@ -3,7 +3,9 @@
 
 mod fix;
 pub mod gpsd;
+mod latest;
 pub mod nmea_in;
 pub mod nmea_out;
 
 pub use fix::{GpsFix, MPS_PER_KNOT};
+pub use latest::GpsLatest;

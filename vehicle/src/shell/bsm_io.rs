@@ -2,8 +2,12 @@
 //! OBU, or MQTT (an external broker or one embedded in this process).
 
 use super::endpoints::BsmEndpoint;
-use std::net::SocketAddr;
-use transport::{topics, EmbeddedBroker, Framing, Inbound, MqttLink, MqttUrl, UdpRx, UdpTx};
+use ipnet::IpNet;
+use std::net::{IpAddr, SocketAddr};
+use std::time::Instant;
+use transport::{
+    topics, EmbeddedBroker, Framing, Inbound, LogLimiter, MqttLink, MqttUrl, UdpRx, UdpTx,
+};
 
 /// Why an endpoint could not be opened.
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +23,9 @@ pub enum BsmIoError {
     /// Broker trouble.
     #[error("MQTT: {0}")]
     Mqtt(#[from] transport::TransportError),
+    /// A sender allow-list given for an input that has no senders' addresses.
+    #[error("the BSM input's sender allow-list applies to udp:// input only, not MQTT")]
+    AllowNeedsUdp,
 }
 
 /// The largest datagram accepted from the OBU (a BSM with Part II and a
@@ -35,14 +42,26 @@ pub enum BsmEvent {
     Frames(Vec<Vec<u8>>),
     /// A datagram that held nothing usable (already counted by transport).
     Dropped,
+    /// A datagram from a sender outside the allow-list, dropped.
+    Stranger,
     /// The input is gone (MQTT link closed).
     Closed,
+}
+
+/// A UDP input from the OBU.
+pub struct UdpInput {
+    /// The socket.
+    rx: UdpRx,
+    /// Senders accepted (empty: any).
+    allow: Vec<IpNet>,
+    /// Warnings about strangers, at a limited rate.
+    log: LogLimiter,
 }
 
 /// An open BSM input.
 pub enum BsmInput {
     /// UDP from the OBU.
-    Udp(UdpRx),
+    Udp(Box<UdpInput>),
     /// MQTT subscription to the virtual vehicles' topics.
     Mqtt(MqttLink),
 }
@@ -66,21 +85,36 @@ fn resolve(url: &MqttUrl, broker: &mut Option<EmbeddedBroker>) -> Result<MqttUrl
 }
 
 impl BsmInput {
-    /// Opens the input.
+    /// Opens the input; a UDP input takes datagrams only from senders in
+    /// `allow` (addresses or networks; empty: any).
     pub async fn open(
         endpoint: &BsmEndpoint,
+        allow: Vec<IpNet>,
         client_id: &str,
         prefix: &str,
         broker: &mut Option<EmbeddedBroker>,
     ) -> Result<BsmInput, BsmIoError> {
         match endpoint {
-            BsmEndpoint::Udp(addr) => UdpRx::bind(*addr, Vec::new(), MAX_DATAGRAM_BYTES)
-                .await
-                .map(BsmInput::Udp)
-                .map_err(|source| BsmIoError::Udp {
-                    addr: *addr,
-                    source,
-                }),
+            BsmEndpoint::Udp(addr) => {
+                // The transport's own list holds single addresses; networks
+                // are checked here, so it takes any sender.
+                let rx = UdpRx::bind(*addr, Vec::new(), MAX_DATAGRAM_BYTES)
+                    .await
+                    .map_err(|source| BsmIoError::Udp {
+                        addr: *addr,
+                        source,
+                    })?;
+                if !allow.is_empty() {
+                    let list: Vec<String> = allow.iter().map(ToString::to_string).collect();
+                    tracing::info!(allow = %list.join(","), "BSM input takes only the allowed senders");
+                }
+                Ok(BsmInput::Udp(Box::new(UdpInput {
+                    rx,
+                    allow,
+                    log: LogLimiter::default(),
+                })))
+            }
+            BsmEndpoint::Mqtt(_) if !allow.is_empty() => Err(BsmIoError::AllowNeedsUdp),
             BsmEndpoint::Mqtt(url) => {
                 let url = resolve(url, broker)?;
                 let link =
@@ -93,7 +127,7 @@ impl BsmInput {
     /// The UDP address bound, if UDP.
     pub fn local_addr(&self) -> Option<SocketAddr> {
         match self {
-            BsmInput::Udp(rx) => rx.local_addr().ok(),
+            BsmInput::Udp(udp) => udp.rx.local_addr().ok(),
             BsmInput::Mqtt(_) => None,
         }
     }
@@ -101,10 +135,23 @@ impl BsmInput {
     /// The next input (cancel-safe: both transports' receives are).
     pub async fn next(&mut self) -> BsmEvent {
         match self {
-            BsmInput::Udp(rx) => match rx.recv().await {
-                Inbound::Frames { frames, .. } => BsmEvent::Frames(frames),
-                Inbound::Dropped { .. } => BsmEvent::Dropped,
-            },
+            BsmInput::Udp(udp) => {
+                let UdpInput { rx, allow, log } = &mut **udp;
+                let inbound = rx.recv().await;
+                let from = match &inbound {
+                    Inbound::Frames { from, .. } | Inbound::Dropped { from, .. } => *from,
+                };
+                if !allowed(allow, from.ip()) {
+                    if let Some(held_back) = log.allow(Instant::now()) {
+                        tracing::warn!(%from, held_back, "dropped a BSM datagram from a sender not in the allow-list");
+                    }
+                    return BsmEvent::Stranger;
+                }
+                match inbound {
+                    Inbound::Frames { frames, .. } => BsmEvent::Frames(frames),
+                    Inbound::Dropped { .. } => BsmEvent::Dropped,
+                }
+            }
             BsmInput::Mqtt(link) => match link.recv().await {
                 // MQTT payloads are bare frames, but tolerate envelopes.
                 Some((_, payload)) => {
@@ -119,6 +166,13 @@ impl BsmInput {
             },
         }
     }
+}
+
+/// Whether `ip` is in `allow` (empty: everyone). An IPv4 sender seen on an
+/// IPv6 socket (`::ffff:a.b.c.d`) is matched as the IPv4 address it is.
+fn allowed(allow: &[IpNet], ip: IpAddr) -> bool {
+    let ip = ip.to_canonical();
+    allow.is_empty() || allow.iter().any(|net| net.contains(&ip))
 }
 
 /// An open BSM output for the car's own BSM.
@@ -185,5 +239,24 @@ impl BsmOutput {
             BsmOutput::Udp { tx, to, framing } => tx.send_frame(*to, frame, *framing).await.is_ok(),
             BsmOutput::Mqtt { link, topic } => link.publish(topic.clone(), frame.to_vec()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_allow_list_takes_addresses_networks_and_mapped_ipv4() {
+        let allow: Vec<IpNet> = vec![
+            "127.0.0.2/32".parse().unwrap(),
+            "10.1.0.0/16".parse().unwrap(),
+        ];
+        let ip = |s: &str| s.parse::<IpAddr>().unwrap();
+        assert!(allowed(&allow, ip("127.0.0.2")));
+        assert!(!allowed(&allow, ip("127.0.0.3")));
+        assert!(allowed(&allow, ip("10.1.200.7")));
+        assert!(allowed(&allow, ip("::ffff:127.0.0.2")));
+        assert!(allowed(&[], ip("192.0.2.1")));
     }
 }

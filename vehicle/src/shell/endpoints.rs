@@ -1,7 +1,8 @@
 //! The I/O endpoints the CLI names: `udp://`, `mqtt://`, `serial:`,
 //! `gpsd://`, `nmea-file:`, `socketcan:`, `candump:`. Parsing only.
 
-use std::net::SocketAddr;
+use ipnet::IpNet;
+use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use transport::MqttUrl;
 
@@ -158,6 +159,28 @@ pub fn parse_can(text: &str) -> Result<CanEndpoint, EndpointError> {
     Err(err())
 }
 
+/// Parses one allow-list entry: an address (`192.168.1.20`, `::1`) or a
+/// network (`192.168.1.0/24`).
+pub fn parse_allow_entry(text: &str) -> Result<IpNet, EndpointError> {
+    let text = text.trim();
+    text.parse::<IpNet>()
+        .or_else(|_| text.parse::<IpAddr>().map(IpNet::from))
+        .map_err(|_| EndpointError {
+            what: "--bsm-in-allow",
+            given: text.to_string(),
+            expected: "IP addresses or networks (ADDR or ADDR/PREFIX), comma-separated",
+            reason: None,
+        })
+}
+
+/// Parses `--bsm-in-allow ADDR,NET/PREFIX,...`.
+pub fn parse_allow(text: &str) -> Result<Vec<IpNet>, EndpointError> {
+    text.split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(parse_allow_entry)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,6 +238,17 @@ mod tests {
         }
         for bad in ["socketcan:", "socketcan:averyveryverylongname", "can0"] {
             assert!(parse_can(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn allow_lists_take_addresses_and_networks() {
+        let list = parse_allow("127.0.0.2, 10.0.0.0/8,::1").unwrap();
+        let shown: Vec<String> = list.iter().map(ToString::to_string).collect();
+        assert_eq!(shown, ["127.0.0.2/32", "10.0.0.0/8", "::1/128"]);
+        for bad in ["127.0.0.300", "10.0.0.0/33", "obu"] {
+            let e = parse_allow(bad).unwrap_err().to_string();
+            assert!(e.contains(bad) && e.contains("ADDR/PREFIX"), "{e}");
         }
     }
 

@@ -1,16 +1,21 @@
-//! GPS input tasks: a serial NMEA receiver, gpsd over TCP, or an NMEA file
-//! played back at the pace of its sentences' timestamps. Each pushes fixes
-//! into a bounded newest-wins queue; errors are logged and retried, never
-//! fatal. The main loop aborts the task when the run ends.
+//! GPS input: a serial NMEA receiver, gpsd over TCP, or an NMEA file played
+//! back at the pace of its sentences' timestamps. [`open`] opens the source
+//! once, so a source that is not there is an error at start; [`run`] then
+//! reads it into a bounded newest-wins queue. A serial port or gpsd that
+//! goes away later is reopened with a growing delay (logged when lost,
+//! while retrying at a limited rate, and when back), never fatal. The main
+//! loop aborts the task when the run ends.
 
 use super::endpoints::GpsEndpoint;
 use crate::gps::gpsd::{parse_line, WATCH_COMMAND};
 use crate::gps::nmea_in::{NmeaCounters, NmeaDecoder};
 use crate::gps::GpsFix;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
-use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
-use transport::LatestQueue;
+use std::time::{Duration, Instant};
+use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader, Lines};
+use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
+use transport::{LatestQueue, LogLimiter};
 
 /// What a GPS task counted, shared with the main loop for the stats.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
@@ -21,8 +26,12 @@ pub struct GpsSourceCounters {
     pub gpsd_fixes: u64,
     /// gpsd lines that were other reports or garbage.
     pub gpsd_other: u64,
-    /// Connection (re)attempts that failed.
+    /// Reopening attempts that failed.
     pub connect_failures: u64,
+    /// Times the source went away (read error, end of stream).
+    pub lost: u64,
+    /// Times it was reopened after being lost.
+    pub reopened: u64,
     /// Fixes dropped (oldest first) because the main loop lagged.
     pub dropped: u64,
 }
@@ -33,106 +42,246 @@ pub type SharedGpsCounters = Arc<Mutex<GpsSourceCounters>>;
 /// Where fixes go: bounded, the newest fix wins.
 pub type GpsQueue = Arc<LatestQueue<GpsFix>>;
 
-const RETRY: Duration = Duration::from_millis(500);
-
-fn note_nmea(counters: &SharedGpsCounters, decoder: &NmeaDecoder) {
-    if let Ok(mut c) = counters.lock() {
-        c.nmea = decoder.counters();
-    }
+/// Why a GPS source could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum GpsOpenError {
+    /// The serial device.
+    #[error("cannot open the GPS serial port {path}: {source}")]
+    Serial {
+        /// Device path.
+        path: String,
+        /// What the OS said.
+        source: tokio_serial::Error,
+    },
+    /// gpsd's TCP port.
+    #[error("cannot reach gpsd at {addr}: {source}")]
+    Gpsd {
+        /// HOST:PORT.
+        addr: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The NMEA file.
+    #[error("cannot read the NMEA file {}: {source}", path.display())]
+    File {
+        /// The path.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
 }
 
-/// Runs the GPS source until aborted; a file closes the queue at its end.
-pub async fn run(endpoint: GpsEndpoint, tx: GpsQueue, counters: SharedGpsCounters) {
+/// An opened GPS source, ready for [`run`].
+pub struct GpsSource {
+    endpoint: GpsEndpoint,
+    link: Link,
+}
+
+enum Link {
+    Serial(tokio_serial::SerialStream),
+    Gpsd {
+        lines: Lines<BufReader<OwnedReadHalf>>,
+        // Kept open: gpsd ends the watch when the client's side closes.
+        _write: OwnedWriteHalf,
+    },
+    File(Vec<u8>),
+}
+
+/// First delay before reopening a lost source, and the longest one: a car
+/// wants its GPS back within a couple of seconds of it returning.
+const REOPEN_FIRST: Duration = Duration::from_millis(250);
+const REOPEN_MAX: Duration = Duration::from_secs(2);
+/// A link that lasted this long starts the next reopening from the first delay.
+const STABLE_LINK: Duration = Duration::from_secs(10);
+
+/// Opens the source named by `endpoint`.
+pub async fn open(endpoint: &GpsEndpoint) -> Result<GpsSource, GpsOpenError> {
+    let link = open_link(endpoint).await?;
+    Ok(GpsSource {
+        endpoint: endpoint.clone(),
+        link,
+    })
+}
+
+async fn open_link(endpoint: &GpsEndpoint) -> Result<Link, GpsOpenError> {
     match endpoint {
-        GpsEndpoint::Serial { path, baud } => serial(&path, baud, &tx, &counters).await,
-        GpsEndpoint::Gpsd(addr) => gpsd(&addr, &tx, &counters).await,
+        GpsEndpoint::Serial { path, baud } => {
+            use tokio_serial::SerialPortBuilderExt;
+            tokio_serial::new(path, *baud)
+                .open_native_async()
+                .map(Link::Serial)
+                .map_err(|source| GpsOpenError::Serial {
+                    path: path.clone(),
+                    source,
+                })
+        }
+        GpsEndpoint::Gpsd(addr) => {
+            let gpsd_error = |source| GpsOpenError::Gpsd {
+                addr: addr.clone(),
+                source,
+            };
+            let stream = tokio::net::TcpStream::connect(addr)
+                .await
+                .map_err(gpsd_error)?;
+            let (read, mut write) = stream.into_split();
+            write
+                .write_all(WATCH_COMMAND.as_bytes())
+                .await
+                .map_err(gpsd_error)?;
+            Ok(Link::Gpsd {
+                lines: BufReader::new(read).lines(),
+                _write: write,
+            })
+        }
         GpsEndpoint::NmeaFile(path) => {
-            nmea_file(&path, &tx, &counters).await;
-            tx.close();
+            tokio::fs::read(path)
+                .await
+                .map(Link::File)
+                .map_err(|source| GpsOpenError::File {
+                    path: path.clone(),
+                    source,
+                })
         }
     }
 }
 
-async fn serial(path: &str, baud: u32, tx: &GpsQueue, counters: &SharedGpsCounters) {
-    use tokio_serial::SerialPortBuilderExt;
+fn count(counters: &SharedGpsCounters, f: impl FnOnce(&mut GpsSourceCounters)) {
+    if let Ok(mut c) = counters.lock() {
+        f(&mut c);
+    }
+}
+
+/// Reads the source until aborted; a file closes the queue at its end.
+pub async fn run(source: GpsSource, tx: GpsQueue, counters: SharedGpsCounters) {
+    let GpsSource { endpoint, mut link } = source;
+    // One decoder for the whole run: its counters span reopenings.
     let mut decoder = NmeaDecoder::new();
+    let mut delay = REOPEN_FIRST;
+    // A source that opens and fails at once must not log twice a second.
+    let mut lost_log = LogLimiter::new(Duration::from_secs(10), 3);
+    loop {
+        let opened_at = Instant::now();
+        let why = match &mut link {
+            Link::File(bytes) => {
+                let path = match &endpoint {
+                    GpsEndpoint::NmeaFile(p) => p.as_path(),
+                    _ => Path::new(""),
+                };
+                play_file(path, bytes, &mut decoder, &tx, &counters).await;
+                tx.close();
+                return;
+            }
+            Link::Serial(port) => read_serial(port, &mut decoder, &tx, &counters).await,
+            Link::Gpsd { lines, .. } => read_gpsd(lines, &tx, &counters).await,
+        };
+        count(&counters, |c| c.lost += 1);
+        if opened_at.elapsed() >= STABLE_LINK {
+            delay = REOPEN_FIRST;
+        }
+        let log = lost_log.allow(Instant::now());
+        if let Some(held_back) = log {
+            tracing::warn!(source = %describe(&endpoint), reason = %why, held_back, "GPS source lost; reopening");
+        }
+        link = reopen(&endpoint, &counters, &mut delay, log.is_some()).await;
+    }
+}
+
+fn describe(endpoint: &GpsEndpoint) -> String {
+    match endpoint {
+        GpsEndpoint::Serial { path, baud } => format!("serial:{path}@{baud}"),
+        GpsEndpoint::Gpsd(addr) => format!("gpsd://{addr}"),
+        GpsEndpoint::NmeaFile(path) => format!("nmea-file:{}", path.display()),
+    }
+}
+
+/// Tries until the source opens again, each wait twice the last up to
+/// [`REOPEN_MAX`]; `delay` carries over to the next loss when the link
+/// did not last.
+async fn reopen(
+    endpoint: &GpsEndpoint,
+    counters: &SharedGpsCounters,
+    delay: &mut Duration,
+    log_back: bool,
+) -> Link {
+    let lost_at = Instant::now();
+    let mut attempts: u64 = 0;
+    let mut log = LogLimiter::new(Duration::from_secs(10), 1);
+    loop {
+        tokio::time::sleep(*delay).await;
+        attempts += 1;
+        *delay = (*delay * 2).min(REOPEN_MAX);
+        match open_link(endpoint).await {
+            Ok(link) => {
+                count(counters, |c| c.reopened += 1);
+                if log_back {
+                    tracing::warn!(
+                        source = %describe(endpoint),
+                        attempts,
+                        out_s = format!("{:.1}", lost_at.elapsed().as_secs_f64()),
+                        "GPS source back"
+                    );
+                }
+                return link;
+            }
+            Err(error) => {
+                count(counters, |c| c.connect_failures += 1);
+                if let Some(held_back) = log.allow(Instant::now()) {
+                    tracing::warn!(
+                        %error,
+                        attempts,
+                        held_back,
+                        retry_in_ms = delay.as_millis() as u64,
+                        "GPS source still unavailable; retrying"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Reads until the port fails; says why.
+async fn read_serial(
+    port: &mut tokio_serial::SerialStream,
+    decoder: &mut NmeaDecoder,
+    tx: &GpsQueue,
+    counters: &SharedGpsCounters,
+) -> String {
     let mut buf = [0u8; 512];
     loop {
-        let mut port = match tokio_serial::new(path, baud).open_native_async() {
-            Ok(p) => p,
-            Err(error) => {
-                tracing::warn!(%error, path, "cannot open the GPS serial port; retrying");
-                if let Ok(mut c) = counters.lock() {
-                    c.connect_failures += 1;
+        match port.read(&mut buf).await {
+            Ok(0) => return "end of stream".into(),
+            Ok(n) => {
+                for fix in decoder.push(&buf[..n]) {
+                    // A full queue drops its oldest fix (counted by the queue).
+                    tx.push(fix);
                 }
-                tokio::time::sleep(RETRY).await;
-                continue;
+                let nmea = decoder.counters();
+                count(counters, |c| c.nmea = nmea);
             }
-        };
-        loop {
-            match port.read(&mut buf).await {
-                Ok(0) => break,
-                Ok(n) => {
-                    for fix in decoder.push(&buf[..n]) {
-                        // A full queue drops its oldest fix (counted by the queue).
-                        tx.push(fix);
-                    }
-                    note_nmea(counters, &decoder);
-                }
-                Err(error) => {
-                    tracing::warn!(%error, path, "GPS serial read failed; reopening");
-                    break;
-                }
-            }
+            Err(error) => return error.to_string(),
         }
-        tokio::time::sleep(RETRY).await;
     }
 }
 
-async fn gpsd(addr: &str, tx: &GpsQueue, counters: &SharedGpsCounters) {
+/// Reads gpsd's reports until the connection ends; says why.
+async fn read_gpsd(
+    lines: &mut Lines<BufReader<OwnedReadHalf>>,
+    tx: &GpsQueue,
+    counters: &SharedGpsCounters,
+) -> String {
     loop {
-        let stream = match tokio::net::TcpStream::connect(addr).await {
-            Ok(s) => s,
-            Err(error) => {
-                tracing::warn!(%error, addr, "cannot reach gpsd; retrying");
-                if let Ok(mut c) = counters.lock() {
-                    c.connect_failures += 1;
+        match lines.next_line().await {
+            Ok(Some(line)) => match parse_line(&line) {
+                Ok(fix) => {
+                    count(counters, |c| c.gpsd_fixes += 1);
+                    // A full queue drops its oldest fix (counted by the queue).
+                    tx.push(fix);
                 }
-                tokio::time::sleep(RETRY).await;
-                continue;
-            }
-        };
-        let (read, mut write) = stream.into_split();
-        if let Err(error) = write.write_all(WATCH_COMMAND.as_bytes()).await {
-            tracing::warn!(%error, addr, "cannot send WATCH to gpsd; retrying");
-            tokio::time::sleep(RETRY).await;
-            continue;
+                Err(_) => count(counters, |c| c.gpsd_other += 1),
+            },
+            Ok(None) => return "gpsd closed the connection".into(),
+            Err(error) => return error.to_string(),
         }
-        let mut lines = BufReader::new(read).lines();
-        loop {
-            match lines.next_line().await {
-                Ok(Some(line)) => match parse_line(&line) {
-                    Ok(fix) => {
-                        if let Ok(mut c) = counters.lock() {
-                            c.gpsd_fixes += 1;
-                        }
-                        // A full queue drops its oldest fix (counted by the queue).
-                        tx.push(fix);
-                    }
-                    Err(_) => {
-                        if let Ok(mut c) = counters.lock() {
-                            c.gpsd_other += 1;
-                        }
-                    }
-                },
-                Ok(None) => break,
-                Err(error) => {
-                    tracing::warn!(%error, addr, "gpsd connection failed; reconnecting");
-                    break;
-                }
-            }
-        }
-        tokio::time::sleep(RETRY).await;
     }
 }
 
@@ -145,28 +294,22 @@ fn pace_ms(from: u32, to: u32) -> u64 {
 /// a long silence (it would only trip the watchdog).
 const MAX_PACE_MS: u64 = 5_000;
 
-async fn nmea_file(path: &std::path::Path, tx: &GpsQueue, counters: &SharedGpsCounters) {
-    let bytes = match tokio::fs::read(path).await {
-        Ok(b) => b,
-        Err(error) => {
-            tracing::error!(%error, path = %path.display(), "cannot read the NMEA file");
-            if let Ok(mut c) = counters.lock() {
-                c.connect_failures += 1;
-            }
-            return;
-        }
-    };
-    let mut decoder = NmeaDecoder::new();
+async fn play_file(
+    path: &Path,
+    bytes: &[u8],
+    decoder: &mut NmeaDecoder,
+    tx: &GpsQueue,
+    counters: &SharedGpsCounters,
+) {
     let start = tokio::time::Instant::now();
-    let mut first_tod: Option<u32> = None;
     let mut elapsed_ms: u64 = 0;
     let mut last_tod: Option<u32> = None;
     for line in bytes.split_inclusive(|b| *b == b'\n') {
         let fixes = decoder.push(line);
-        note_nmea(counters, &decoder);
+        let nmea = decoder.counters();
+        count(counters, |c| c.nmea = nmea);
         for fix in fixes {
             if let Some(tod) = fix.time_of_day_ms {
-                first_tod.get_or_insert(tod);
                 if let Some(prev) = last_tod {
                     elapsed_ms += pace_ms(prev, tod).min(MAX_PACE_MS);
                 }

@@ -7,15 +7,5 @@ pub mod endpoints;
 pub mod gps_source;
 mod run;
 
-pub use run::{run, LatencyUs, RunError, RunOptions, RunStats};
+pub use run::{run, run_until, LatencyUs, RunError, RunFailure, RunOptions, RunStats};
 pub use transport::Framing;
-
-/// Runs the head unit on a current-thread tokio runtime of its own (the
-/// binary needs no runtime of its own for this subcommand).
-pub fn run_blocking(options: RunOptions) -> Result<RunStats, RunError> {
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(RunError::Runtime)?;
-    runtime.block_on(run(options))
-}

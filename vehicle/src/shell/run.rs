@@ -8,15 +8,17 @@ use super::endpoints::{BsmEndpoint, CanEndpoint, GpsEndpoint};
 use super::gps_source::{self, GpsQueue, GpsSourceCounters, SharedGpsCounters};
 use crate::can::HeadUnitCan;
 use crate::config::Config;
-use crate::gps::GpsFix;
+use crate::gps::GpsLatest;
 use crate::head_unit::{HeadUnit, HeadUnitCounters, Recommendation};
 use crate::own_bsm::{own_bsm, OwnState};
 use crate::safety::{SafeCommand, SafetyCounters, SafetyLayer};
+use ipnet::IpNet;
 use j2735::Bsm;
 use serde::Serialize;
+use std::future::Future;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-use transport::{Framing, LatestQueue};
+use transport::{Framing, LatestQueue, LogLimiter};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -25,6 +27,8 @@ pub struct RunOptions {
     pub config: Config,
     /// BSM input, if any.
     pub bsm_in: Option<BsmEndpoint>,
+    /// Senders accepted on a UDP BSM input (empty: any).
+    pub bsm_in_allow: Vec<IpNet>,
     /// Own-BSM output, if any.
     pub bsm_out: Option<BsmEndpoint>,
     /// Framing of UDP output.
@@ -81,6 +85,8 @@ pub struct RunStats {
     pub bsm_undecodable: u64,
     /// Datagrams or messages dropped by the transport.
     pub bsm_dropped: u64,
+    /// UDP datagrams from senders outside `bsm_in_allow`, dropped.
+    pub bsm_strangers: u64,
     /// GPS fixes received.
     pub gps_fixes: u64,
     /// The GPS source's counters.
@@ -121,12 +127,46 @@ pub enum RunError {
     /// A BSM endpoint could not be opened.
     #[error(transparent)]
     Bsm(#[from] super::bsm_io::BsmIoError),
+    /// The GPS source could not be opened.
+    #[error(transparent)]
+    Gps(#[from] gps_source::GpsOpenError),
     /// The CAN output could not be opened.
     #[error(transparent)]
     Can(#[from] super::can_sink::CanSinkError),
     /// The async runtime could not start.
     #[error("cannot start the tokio runtime: {0}")]
     Runtime(std::io::Error),
+}
+
+/// A run that stopped on an error, with what it had counted until then.
+#[derive(Debug, thiserror::Error)]
+#[error("{error}")]
+pub struct RunFailure {
+    /// What went wrong.
+    #[source]
+    pub error: RunError,
+    /// The counters up to the error.
+    pub stats: Box<RunStats>,
+}
+
+impl RunStats {
+    /// The one-line summary printed at the end of every run.
+    pub fn summary(&self) -> String {
+        format!(
+            "vehicle: {:.1} s, {} cycles, {} CAN frames ({} failed), {} GPS fixes (source lost {}×), {} BSM frames ({} dropped, {} from strangers), {} own BSMs; cycle p99 {} µs",
+            self.duration_s,
+            self.cycles,
+            self.can_frames,
+            self.can_errors,
+            self.gps_fixes,
+            self.gps.lost,
+            self.bsm_frames,
+            self.bsm_dropped + self.bsm_undecodable,
+            self.bsm_strangers,
+            self.own_bsm_sent,
+            self.cycle_us.p99
+        )
+    }
 }
 
 fn unix_us_now() -> i64 {
@@ -139,7 +179,41 @@ fn unix_us_now() -> i64 {
 const MAX_SAMPLES: usize = 1_000_000;
 
 /// Runs the head unit until `duration` passes.
-pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
+pub async fn run(options: RunOptions) -> Result<RunStats, RunFailure> {
+    run_until(options, std::future::pending()).await
+}
+
+/// Runs the head unit until `duration` passes or `stop` completes (e.g. on
+/// a signal). On an error the counters so far come with it.
+pub async fn run_until(
+    options: RunOptions,
+    stop: impl Future<Output = ()>,
+) -> Result<RunStats, RunFailure> {
+    let started = Instant::now();
+    let mut stats = RunStats::default();
+    let gps_counters: SharedGpsCounters = Arc::new(Mutex::new(GpsSourceCounters::default()));
+    match run_inner(&options, stop, started, &mut stats, &gps_counters).await {
+        Ok(()) => Ok(stats),
+        Err(error) => {
+            stats.duration_s = started.elapsed().as_secs_f64();
+            if let Ok(c) = gps_counters.lock() {
+                stats.gps = *c;
+            }
+            Err(RunFailure {
+                error,
+                stats: Box::new(stats),
+            })
+        }
+    }
+}
+
+async fn run_inner(
+    options: &RunOptions,
+    stop_signal: impl Future<Output = ()>,
+    started: Instant,
+    stats: &mut RunStats,
+    gps_counters: &SharedGpsCounters,
+) -> Result<(), RunError> {
     let config = &options.config;
     let route = config.route()?;
     let mut head_unit = HeadUnit::new(route, config.control);
@@ -149,11 +223,34 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
     let client_id = format!("vrbridge-vehicle-{}", hex_id(id));
     let prefix = config.io.mqtt_prefix.clone();
 
-    let mut broker = None;
-    let mut bsm_in = match &options.bsm_in {
-        Some(ep) => Some(BsmInput::open(ep, &client_id, &prefix, &mut broker).await?),
+    // Local devices and files first: a typo there is found before any
+    // network connection is made.
+    let mut sink = match &options.can {
+        Some(ep) => Some(CanSink::open(ep, &config.io.candump_interface)?),
         None => None,
     };
+    let gps = match &options.gps {
+        Some(ep) => Some(gps_source::open(ep).await?),
+        None => None,
+    };
+    let mut broker = None;
+    let mut bsm_in = match &options.bsm_in {
+        Some(ep) => Some(
+            BsmInput::open(
+                ep,
+                options.bsm_in_allow.clone(),
+                &client_id,
+                &prefix,
+                &mut broker,
+            )
+            .await?,
+        ),
+        None => None,
+    };
+    stats.bsm_in_addr = bsm_in
+        .as_ref()
+        .and_then(|b| b.local_addr())
+        .map(|a| a.to_string());
     let bsm_out = match &options.bsm_out {
         Some(ep) => Some(
             BsmOutput::open(
@@ -168,48 +265,42 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
         ),
         None => None,
     };
-    let mut sink = match &options.can {
-        Some(ep) => Some(CanSink::open(ep, &config.io.candump_interface)?),
-        None => None,
-    };
 
-    let gps_counters: SharedGpsCounters = Arc::new(Mutex::new(GpsSourceCounters::default()));
     let gps_queue: GpsQueue = Arc::new(LatestQueue::new(64));
-    let gps_task = options
-        .gps
-        .clone()
-        .map(|ep| tokio::spawn(gps_source::run(ep, gps_queue.clone(), gps_counters.clone())));
-
-    let mut stats = RunStats {
-        bsm_in_addr: bsm_in
-            .as_ref()
-            .and_then(|b| b.local_addr())
-            .map(|a| a.to_string()),
-        ..RunStats::default()
-    };
+    let mut gps_open = gps.is_some();
+    let gps_task = gps.map(|src| {
+        tokio::spawn(gps_source::run(
+            src,
+            gps_queue.clone(),
+            gps_counters.clone(),
+        ))
+    });
     let cycle = Duration::from_secs_f64(1.0 / config.io.can_rate_hz);
     let bsm_period = Duration::from_secs_f64(1.0 / config.io.bsm_rate_hz);
     let mut can_tick = tokio::time::interval(cycle);
     can_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut bsm_tick = tokio::time::interval(bsm_period);
     bsm_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let started = Instant::now();
     let deadline = options.duration.map(|d| tokio::time::Instant::now() + d);
     let far_future = tokio::time::Instant::now() + Duration::from_secs(100 * 365 * 86_400);
     let stop = tokio::time::sleep_until(deadline.unwrap_or(far_future));
     tokio::pin!(stop);
+    tokio::pin!(stop_signal);
 
-    let mut last_fix: Option<GpsFix> = None;
-    let mut last_position: Option<(f64, f64)> = None;
+    let mut gps_latest = GpsLatest::default();
     let mut msg_count: u8 = 0;
     let mut cycle_us: Vec<u64> = Vec::new();
     let mut intake_us: Vec<u64> = Vec::new();
-    let mut gps_open = options.gps.is_some();
     let mut flush_counter: u32 = 0;
+    let mut can_log = LogLimiter::default();
 
     loop {
         tokio::select! {
             _ = &mut stop => break,
+            _ = &mut stop_signal => {
+                tracing::info!("stopping on request");
+                break;
+            }
             fix = gps_queue.pop(), if gps_open => {
                 match fix {
                     Some(fix) => {
@@ -218,13 +309,16 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
                             stats.gps_fixes += 1;
                             safety.note_gps(now_ms);
                             head_unit.on_gps(&fix, now_ms);
-                            if let (Some(lat), Some(lon)) = (fix.latitude_deg, fix.longitude_deg) {
-                                last_position = Some((lat, lon));
+                            gps_latest.on_fix(&fix, now_ms);
+                            if let Some(v) = fix.speed_mps {
+                                safety.note_measured_speed(v);
                             }
-                            last_fix = Some(fix);
                         }
                     }
-                    None => gps_open = false,
+                    None => {
+                        tracing::warn!("the GPS source has ended; no more fixes");
+                        gps_open = false;
+                    }
                 }
             }
             event = next_bsm(&mut bsm_in) => {
@@ -248,7 +342,11 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
                         }
                     }
                     BsmEvent::Dropped => stats.bsm_dropped += 1,
-                    BsmEvent::Closed => bsm_in = None,
+                    BsmEvent::Stranger => stats.bsm_strangers += 1,
+                    BsmEvent::Closed => {
+                        tracing::error!("the BSM input has closed; no more virtual traffic");
+                        bsm_in = None;
+                    }
                 }
             }
             _ = can_tick.tick() => {
@@ -264,7 +362,9 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
                             Ok(()) => stats.can_frames += 1,
                             Err(error) => {
                                 stats.can_errors += 1;
-                                tracing::debug!(%error, "CAN frame not sent");
+                                if let Some(held_back) = can_log.allow(Instant::now()) {
+                                    tracing::warn!(%error, held_back, "CAN frame not sent");
+                                }
                             }
                         }
                     }
@@ -289,9 +389,9 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
                     msg_count,
                     temporary_id: id,
                     now_ms,
-                    position_deg: last_position,
+                    position_deg: gps_latest.position_deg(),
                     speed_mps: head_unit.speed_mps(),
-                    heading_deg: last_fix.and_then(|f| f.course_deg),
+                    heading_deg: gps_latest.course_deg(now_ms),
                     tag: head_unit.own_tag(now_ms),
                 });
                 msg_count = (msg_count + 1) % 128;
@@ -318,7 +418,7 @@ pub async fn run(options: RunOptions) -> Result<RunStats, RunError> {
     stats.can_clamped = can.clamped();
     stats.cycle_us = LatencyUs::of(&mut cycle_us);
     stats.bsm_intake_us = LatencyUs::of(&mut intake_us);
-    Ok(stats)
+    Ok(())
 }
 
 /// The next BSM event, or never when there is no input.

@@ -1,0 +1,186 @@
+//! Helpers of the `vehicle_*` end-to-end tests: run `vrbridge vehicle` with
+//! the shipped Mcity config, write the car model's NMEA, read the candump
+//! log back through our DBC.
+#![allow(dead_code)]
+
+use j2735::{sec_mark_of, Bsm};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{SystemTime, UNIX_EPOCH};
+use vehicle::can::candump::parse_line;
+use vehicle::can::dbc::Database;
+use vehicle::can::VRBRIDGE_DBC;
+use vehicle::config::Config;
+use vehicle::plant::Plant;
+
+/// The shipped config.
+pub const MCITY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/vehicle/examples/mcity.toml");
+
+/// A receiver epoch's first timestamp in the NMEA files.
+pub const T0_MS: i64 = 1_702_566_000_000;
+
+/// A fresh directory for one test.
+pub fn work_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vrbridge-vehicle-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `vrbridge vehicle --config mcity.toml` (unless `args` name another
+/// config), its BSM input on a free loopback port unless `args` name one
+/// (the config's 5398 would clash between tests), then `args`.
+pub fn vehicle(args: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_vrbridge"));
+    cmd.arg("vehicle");
+    if !args.contains(&"--config") {
+        cmd.args(["--config", MCITY]);
+    }
+    if !args.contains(&"--bsm-in") {
+        cmd.args(["--bsm-in", "udp://127.0.0.1:0"]);
+    }
+    cmd.args(args);
+    cmd
+}
+
+/// Sentence order within one receiver epoch.
+#[derive(Clone, Copy)]
+pub enum Order {
+    /// The car model's: GGA, RMC, VTG.
+    GgaRmcVtg,
+    /// A u-blox receiver's default: RMC, VTG, GGA (the epoch ends without
+    /// a course).
+    RmcVtgGga,
+}
+
+/// `epochs` epochs at 10 Hz of the car model cruising at `speed_mps` from
+/// `start_m` along the Mcity route.
+pub fn drive_nmea(start_m: f64, speed_mps: f64, epochs: i64, order: Order) -> String {
+    let config = Config::parse(&std::fs::read_to_string(MCITY).unwrap()).unwrap();
+    let route = config.route().unwrap();
+    let mut plant = Plant::new(config.plant, start_m, speed_mps);
+    let mut text = String::new();
+    for k in 0..epochs {
+        let [gga, rmc, vtg] = plant.nmea(&route, T0_MS + k * 100);
+        let epoch = match order {
+            Order::GgaRmcVtg => [gga, rmc, vtg],
+            Order::RmcVtgGga => [rmc, vtg, gga],
+        };
+        text.push_str(&epoch.concat());
+        for _ in 0..5 {
+            plant.step(speed_mps, 0.02);
+        }
+    }
+    text
+}
+
+/// Unix ms now.
+pub fn unix_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64
+}
+
+/// A plain (untagged) BSM of a vehicle around the car, stamped now.
+pub fn background_bsm(id: [u8; 4]) -> Vec<u8> {
+    Bsm {
+        temporary_id: id,
+        sec_mark_ms: Some(sec_mark_of(unix_ms())),
+        ..Bsm::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+/// One frame of the candump log, decoded with our DBC.
+pub struct LoggedFrame {
+    /// Stamp, µs since the Unix epoch.
+    pub unix_us: i64,
+    /// The message's name.
+    pub name: String,
+    /// Signal name → physical value.
+    pub signals: Vec<(String, f64)>,
+}
+
+impl LoggedFrame {
+    /// A signal's value.
+    pub fn get(&self, name: &str) -> f64 {
+        self.signals
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .unwrap_or_else(|| panic!("{} has no {name}", self.name))
+    }
+}
+
+/// Every frame of a candump log.
+pub fn read_candump(path: &Path) -> Vec<LoggedFrame> {
+    let db = Database::parse(VRBRIDGE_DBC).unwrap();
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let (unix_us, _, frame) = parse_line(line).expect("a candump line");
+            let message = db.message_by_id(frame.id).expect("a frame of our DBC");
+            LoggedFrame {
+                unix_us,
+                name: message.name.clone(),
+                signals: message.decode(&frame),
+            }
+        })
+        .collect()
+}
+
+/// Reads a child's stderr on a thread: `wait_for` blocks until a line holds
+/// a text, `all` gives everything once the child has exited.
+pub struct StderrLines {
+    rx: std::sync::mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl StderrLines {
+    /// Starts reading.
+    pub fn of(child: &mut std::process::Child) -> StderrLines {
+        use std::io::BufRead;
+        let stderr = child.stderr.take().expect("stderr piped");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        StderrLines {
+            rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits (up to 20 s) for a line containing `text`.
+    pub fn wait_for(&mut self, text: &str) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while !self.seen.iter().any(|l| l.contains(text)) {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(line) => self.seen.push(line),
+                Err(_) => panic!("no {text:?} on stderr: {:?}", self.seen),
+            }
+        }
+    }
+
+    /// Every line, after the child has exited.
+    pub fn all(mut self) -> String {
+        self.seen.extend(self.rx.iter());
+        self.seen.join("\n")
+    }
+}
+
+/// The stats file.
+pub fn read_stats(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
