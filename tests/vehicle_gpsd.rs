@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use vehicle_support::{
-    drive_nmea, read_candump, read_stats, vehicle, work_dir, Order, StderrLines,
+    assert_gps_lost_and_back, drive_nmea, read_stats, vehicle, work_dir, Order, StderrLines,
 };
 
 fn on_path(tool: &str, path: &str) -> bool {
@@ -140,27 +140,7 @@ fn fixes_resume_when_gpsd_comes_back() {
     assert!(stats["gps"]["lost"].as_u64().unwrap() >= 1, "{stats}");
     assert!(stats["gps"]["reopened"].as_u64().unwrap() >= 1, "{stats}");
     // The head unit's own view, as the ECU sees it: GPS fresh, then stale
-    // while gpsd is gone, then fresh again.
-    let fresh: Vec<bool> = read_candump(&can_log)
-        .iter()
-        .filter(|f| f.name == "VRB_Status")
-        .map(|f| f.get("GpsFresh") == 1.0)
-        .collect();
-    let first_fresh = fresh.iter().position(|f| *f).expect("GPS was fresh");
-    let stale_after = first_fresh
-        + fresh[first_fresh..]
-            .iter()
-            .position(|f| !*f)
-            .expect("GPS went stale when gpsd stopped");
-    let back = fresh[stale_after..]
-        .iter()
-        .position(|f| *f)
-        .expect("GPS was fresh again after gpsd came back");
-    // At 50 Hz: stale for at least the second gpsd's start-up.
-    assert!(back > 50, "stale for {back} cycles only");
-    let fresh_at_end = fresh[stale_after + back..].iter().filter(|f| **f).count();
-    assert!(
-        fresh_at_end > 100,
-        "fixes resumed: {fresh_at_end} fresh cycles"
-    );
+    // while gpsd is gone (at 50 Hz, at least the second gpsd's start-up),
+    // then fresh again.
+    assert_gps_lost_and_back(&can_log, 50, 100);
 }

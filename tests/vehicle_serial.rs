@@ -1,7 +1,10 @@
 //! The serial GPS path: a pseudo-terminal stands in for the BU-353-S4's
 //! USB serial port; a small Python helper writes the car model's NMEA into
 //! it, and `vrbridge vehicle --gps serial:/dev/pts/N@4800` reads it with
-//! tokio-serial. Skipped, visibly, where no python3 or pty is available.
+//! tokio-serial; a receiver unplugged and plugged in again mid-run is read
+//! again. Skipped, visibly, where no python3 or pty is available.
+
+mod vehicle_support;
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -92,4 +95,105 @@ fn head_unit_reads_nmea_from_a_serial_port() {
     );
     let d = stats["last_recommendation"]["distance_m"].as_f64().unwrap();
     assert!(d > 20.0 && d < 200.0, "{d}");
+}
+
+/// A USB receiver behind a stable name (as udev's /dev/serial/by-id links
+/// are): a pty linked from `argv[2]`, fed 2.5 s, closed and unlinked
+/// ("unplugged") for 1.5 s, then a new pty behind the same name, fed 3 s.
+const PLUG_FEEDER: &str = r#"
+import os, pty, sys, time, tty
+lines = open(sys.argv[1], "rb").read().splitlines(keepends=True)
+link = sys.argv[2]
+def plug():
+    master, slave = pty.openpty()
+    tty.setraw(slave)
+    tmp = link + ".new"
+    if os.path.lexists(tmp):
+        os.remove(tmp)
+    os.symlink(os.ttyname(slave), tmp)
+    os.replace(tmp, link)
+    return master, slave
+sent = 0
+def feed(master, seconds):
+    global sent
+    end = time.time() + seconds
+    while time.time() < end:
+        os.write(master, lines[sent % len(lines)])
+        sent += 1
+        time.sleep(0.033)
+master, slave = plug()
+print("plugged", flush=True)
+sys.stdin.readline()
+feed(master, 2.5)
+os.remove(link)
+os.close(master)
+os.close(slave)
+time.sleep(1.5)
+master, slave = plug()
+feed(master, 3)
+time.sleep(1)
+"#;
+
+#[test]
+fn an_unplugged_receiver_is_read_again_when_plugged_back() {
+    use vehicle_support::{
+        assert_gps_lost_and_back, drive_nmea, read_stats, vehicle, work_dir, Order, StderrLines,
+    };
+    let dir = work_dir("serial-replug");
+    let log = dir.join("car.nmea");
+    std::fs::write(&log, drive_nmea(20.0, 15.0, 100, Order::GgaRmcVtg)).unwrap();
+    let link = dir.join("gps-receiver");
+    let Ok(mut feeder) = Command::new("python3")
+        .args(["-c", PLUG_FEEDER])
+        .arg(&log)
+        .arg(&link)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+    else {
+        eprintln!("SKIPPED: no python3 to drive a pseudo-terminal");
+        return;
+    };
+    let mut said = String::new();
+    let read = feeder
+        .stdout
+        .take()
+        .map(|out| BufReader::new(out).read_line(&mut said));
+    if !matches!(read, Some(Ok(n)) if n > 0) || !link.exists() {
+        let _ = feeder.kill();
+        let _ = feeder.wait();
+        eprintln!("SKIPPED: no pseudo-terminal available");
+        return;
+    }
+    let can_log = dir.join("can.log");
+    let stats_path = dir.join("stats.json");
+    let mut child = vehicle(&["--gps", &format!("serial:{}@4800", link.display())])
+        .arg("--can")
+        .arg(format!("candump:{}", can_log.display()))
+        .args(["--duration", "7", "--stats-json"])
+        .arg(&stats_path)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("vrbridge runs");
+    let mut stderr = StderrLines::of(&mut child);
+    // Feeding starts once the head unit has the port open.
+    stderr.wait_for("accepting UDP");
+    {
+        use std::io::Write;
+        let mut stdin = feeder.stdin.take().unwrap();
+        stdin.write_all(b"go\n").unwrap();
+    }
+    let status = child.wait().unwrap();
+    let _ = feeder.kill();
+    let _ = feeder.wait();
+    let err = stderr.all();
+    assert!(status.success(), "{err}");
+    for needle in ["GPS source lost", "GPS source back"] {
+        assert!(err.contains(needle), "no {needle:?} in {err}");
+    }
+    let stats = read_stats(&stats_path);
+    assert!(stats["gps"]["lost"].as_u64().unwrap() >= 1, "{stats}");
+    assert!(stats["gps"]["reopened"].as_u64().unwrap() >= 1, "{stats}");
+    // Unplugged 1.5 s: about 75 cycles at 50 Hz.
+    assert_gps_lost_and_back(&can_log, 40, 50);
 }

@@ -180,6 +180,36 @@ impl StderrLines {
     }
 }
 
+/// Checks that the status frames of a candump log show GPS fresh, then
+/// stale for more than `min_stale_cycles`, then fresh again for more than
+/// `min_fresh_after` cycles: the head unit lost its GPS and got it back.
+pub fn assert_gps_lost_and_back(log: &Path, min_stale_cycles: usize, min_fresh_after: usize) {
+    let fresh: Vec<bool> = read_candump(log)
+        .iter()
+        .filter(|f| f.name == "VRB_Status")
+        .map(|f| f.get("GpsFresh") == 1.0)
+        .collect();
+    let first_fresh = fresh.iter().position(|f| *f).expect("GPS was fresh");
+    let stale_at = first_fresh
+        + fresh[first_fresh..]
+            .iter()
+            .position(|f| !*f)
+            .expect("GPS went stale when the source went away");
+    let stale_for = fresh[stale_at..]
+        .iter()
+        .position(|f| *f)
+        .expect("GPS was fresh again after the source came back");
+    assert!(
+        stale_for > min_stale_cycles,
+        "stale for {stale_for} cycles only"
+    );
+    let fresh_after = fresh[stale_at + stale_for..].iter().filter(|f| **f).count();
+    assert!(
+        fresh_after > min_fresh_after,
+        "fixes resumed: {fresh_after} fresh cycles"
+    );
+}
+
 /// The stats file.
 pub fn read_stats(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
