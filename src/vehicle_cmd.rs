@@ -131,13 +131,14 @@ pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()
         .context("starting the async runtime")?;
+    // A stats file that cannot be written is found now, not after the run.
+    if let Some(path) = &args.stats_json {
+        write_stats(path, &RunStats::default())?;
+    }
     let outcome = match options(&args) {
         Ok(options) => runtime.block_on(run_until(options, interrupted())),
         Err(error) => {
-            // Nothing ran, but whoever reads the stats file learns that.
-            if let Some(path) = &args.stats_json {
-                write_stats(path, &RunStats::default())?;
-            }
+            // Nothing ran; the stats file written above says so.
             eprintln!("{}", RunStats::default().summary());
             return Err(error);
         }

@@ -70,6 +70,29 @@ fn sources_and_sinks_that_cannot_be_opened_fail_at_start() {
 }
 
 #[test]
+fn a_stats_file_that_cannot_be_written_fails_at_start() {
+    let start = std::time::Instant::now();
+    let out = vehicle(&[
+        "--duration",
+        "5",
+        "--stats-json",
+        "/nonexistent-dir/stats.json",
+    ])
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("/nonexistent-dir/stats.json") && err.contains("No such file or directory"),
+        "{err}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(4),
+        "not after the run"
+    );
+}
+
+#[test]
 fn an_interrupted_run_stops_cleanly_with_its_stats() {
     let dir = work_dir("sigterm");
     let stats = dir.join("stats.json");
