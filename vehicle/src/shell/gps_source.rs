@@ -84,7 +84,10 @@ enum Link {
         // Kept open: gpsd ends the watch when the client's side closes.
         _write: OwnedWriteHalf,
     },
-    File(Vec<u8>),
+    File {
+        path: PathBuf,
+        bytes: Vec<u8>,
+    },
 }
 
 /// First delay before reopening a lost source, and the longest one: a car
@@ -133,15 +136,16 @@ async fn open_link(endpoint: &GpsEndpoint) -> Result<Link, GpsOpenError> {
                 _write: write,
             })
         }
-        GpsEndpoint::NmeaFile(path) => {
-            tokio::fs::read(path)
-                .await
-                .map(Link::File)
-                .map_err(|source| GpsOpenError::File {
-                    path: path.clone(),
-                    source,
-                })
-        }
+        GpsEndpoint::NmeaFile(path) => tokio::fs::read(path)
+            .await
+            .map(|bytes| Link::File {
+                path: path.clone(),
+                bytes,
+            })
+            .map_err(|source| GpsOpenError::File {
+                path: path.clone(),
+                source,
+            }),
     }
 }
 
@@ -162,11 +166,7 @@ pub async fn run(source: GpsSource, tx: GpsQueue, counters: SharedGpsCounters) {
     loop {
         let opened_at = Instant::now();
         let why = match &mut link {
-            Link::File(bytes) => {
-                let path = match &endpoint {
-                    GpsEndpoint::NmeaFile(p) => p.as_path(),
-                    _ => Path::new(""),
-                };
+            Link::File { path, bytes } => {
                 play_file(path, bytes, &mut decoder, &tx, &counters).await;
                 tx.close();
                 return;

@@ -133,9 +133,6 @@ pub enum RunError {
     /// The CAN output could not be opened.
     #[error(transparent)]
     Can(#[from] super::can_sink::CanSinkError),
-    /// The async runtime could not start.
-    #[error("cannot start the tokio runtime: {0}")]
-    Runtime(std::io::Error),
 }
 
 /// A run that stopped on an error, with what it had counted until then.
