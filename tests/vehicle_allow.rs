@@ -102,4 +102,18 @@ fn a_bad_allow_entry_is_refused_naming_it() {
         err.contains("10.0.0.0/33") && err.contains("--bsm-in-allow"),
         "{err}"
     );
+    // MQTT has no senders' addresses to check: a list there is refused, not ignored.
+    let out = vehicle(&[
+        "--bsm-in",
+        "mqtt://127.0.0.1:1",
+        "--bsm-in-allow",
+        "127.0.0.2",
+        "--duration",
+        "0",
+    ])
+    .output()
+    .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("udp:// input only"), "{err}");
 }
