@@ -10,7 +10,9 @@
 //!   each datagram) and [`JsonLinesWriter`].
 //! - Readers: [`read`] over pcap, pcapng, our JSON lines, hex-per-line text
 //!   and the USDOT ODE `bsmTx` / `rxMsg` binary logs; [`detect`] picks the
-//!   format from magic bytes and the file name.
+//!   format from magic bytes and the file name. [`ode`] streams ODE logs
+//!   (every layout since 2017, gzip or not) with their own time, position
+//!   and security result code.
 //! - [`frames_of`]: the J2735 frames inside a record.
 //! - [`pacing`]: replay scheduling; [`ifm`]: RSU 4.1 Immediate Forward text.
 
@@ -24,7 +26,13 @@ pub mod ifm;
 mod json_lines;
 mod line_reader;
 mod link;
-mod ode;
+pub mod ode;
+mod ode_error;
+mod ode_layout;
+mod ode_security;
+#[cfg(test)]
+mod ode_tests;
+mod ode_window;
 pub mod pacing;
 mod packets;
 mod pcap_read;
