@@ -1,10 +1,31 @@
 //! `vrbridge decode`: J2735 frames to JSON lines or CSV, from hex, binary
 //! frames, or a recording (pcap, pcapng, JSON lines, ODE log).
+//!
+//! BSMs are decoded; well-formed frames of other message types (MAP, SPaT,
+//! TIM, ...) are printed as their id and hex and counted in one summary
+//! line, and are not errors unless `--strict`. ODE logs are streamed record
+//! by record, each frame with the log's own fields (`"log"`).
 
 use crate::input::{self, Input, Source};
-use j2735::{frames, Bsm, VrTag};
-use std::io::Write;
+use j2735::raw::MessageFrame;
+use j2735::{frames, Bsm, DecodeError, FrameError, VrTag};
+use recordings::ode::{self, LogKind, LogMeta, LogReader};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read, Write};
 use std::process::ExitCode;
+
+/// When `--units` and `--csv` show the VR tag carried in elevation and size.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VrTagMode {
+    /// Only for virtual vehicles (TemporaryID starting with the bridge's
+    /// virtual prefix); a real car's elevation and size are not a tag.
+    Auto,
+    /// For every BSM.
+    Always,
+    /// Never.
+    Never,
+}
 
 /// Arguments of `vrbridge decode`.
 #[derive(clap::Args)]
@@ -15,31 +36,144 @@ pub struct DecodeArgs {
     /// SI units and the VR tag instead of raw integers.
     #[arg(long, conflicts_with = "csv")]
     units: bool,
-    /// CSV in SI units, one row per frame: time, id, position, speed,
-    /// heading and the VR tag.
+    /// CSV in SI units, one row per BSM: time, id, position, speed,
+    /// heading and the VR tag (frames of other types are only counted).
     #[arg(long)]
     csv: bool,
+    /// Frames of other message types (MAP, SPaT, TIM, ...) fail the exit
+    /// status, as bad frames do.
+    #[arg(long)]
+    strict: bool,
+    /// When to show the VR tag in --units / --csv.
+    #[arg(long, value_enum, default_value = "auto")]
+    vr_tag: VrTagMode,
     /// A hex string, a file (hex per line, binary frames back to back, a
-    /// pcap/pcapng capture, a JSON-lines recording, an ODE bsmTx*/rxMsg*
-    /// log), or - for stdin.
+    /// pcap/pcapng capture, a JSON-lines recording, an ODE log, gzip or
+    /// not), or - for stdin.
     input: Option<String>,
 }
 
-/// One line of `--units` output.
-#[derive(serde::Serialize)]
-struct UnitsLine {
-    #[serde(rename = "messageId")]
-    message_id: i64,
-    bsm: Bsm,
-    vr: VrTag,
+/// The first byte of a virtual vehicle's TemporaryID: the bridge's default
+/// `bsm.id_prefix`. The one place `decode` decides who is virtual.
+fn is_virtual_sender(temporary_id: [u8; 4]) -> bool {
+    temporary_id[0] == bridge::BsmConfig::default().id_prefix
 }
 
 /// How a decoded frame is printed.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum Form {
     Raw,
     Units,
     Csv,
+}
+
+/// The output settings.
+#[derive(Clone, Copy)]
+struct Options {
+    form: Form,
+    vr_tag: VrTagMode,
+}
+
+impl Options {
+    fn tag_of(&self, frame: &MessageFrame) -> Option<VrTag> {
+        let core = &frame.value.core_data;
+        let show = match self.vr_tag {
+            VrTagMode::Always => true,
+            VrTagMode::Never => false,
+            VrTagMode::Auto => is_virtual_sender(core.id),
+        };
+        show.then(|| VrTag::unpack(core))
+    }
+}
+
+/// What an ODE log says about the record a frame came from.
+#[derive(serde::Serialize)]
+struct LogJson {
+    record: usize,
+    offset: u64,
+    layout: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    kind: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    source: Option<String>,
+    utc: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    location: Option<LocationJson>,
+    #[serde(rename = "securityResultCode", skip_serializing_if = "Option::is_none")]
+    security_result_code: Option<u8>,
+    #[serde(rename = "securityResult", skip_serializing_if = "Option::is_none")]
+    security_result: Option<&'static str>,
+}
+
+#[derive(serde::Serialize)]
+struct LocationJson {
+    latitude_deg: Option<f64>,
+    longitude_deg: Option<f64>,
+    elevation_m: Option<f64>,
+    speed_mps: Option<f64>,
+    heading_deg: Option<f64>,
+}
+
+/// ISO 8601 UTC with milliseconds, the precision the logs keep.
+fn iso_utc(unix_us: i64) -> String {
+    chrono::DateTime::from_timestamp_micros(unix_us)
+        .map(|t| t.to_rfc3339_opts(chrono::SecondsFormat::Millis, true))
+        .unwrap_or_else(|| unix_us.to_string())
+}
+
+impl LogJson {
+    fn of(meta: &LogMeta) -> LogJson {
+        LogJson {
+            record: meta.record,
+            offset: meta.offset,
+            layout: meta.layout.name(),
+            kind: meta.kind.map(LogKind::as_str),
+            source: meta.source.map(ode::Source::name),
+            utc: iso_utc(meta.utc_unix_us),
+            location: meta.location.map(|l| LocationJson {
+                latitude_deg: l.latitude_deg,
+                longitude_deg: l.longitude_deg,
+                elevation_m: l.elevation_m,
+                speed_mps: l.speed_mps,
+                heading_deg: l.heading_deg,
+            }),
+            security_result_code: meta.security_result_code,
+            security_result: meta
+                .security_result_code
+                .and_then(ode::security_result_name),
+        }
+    }
+}
+
+/// One line of the default (J2735) output.
+#[derive(serde::Serialize)]
+struct RawLine<'a> {
+    #[serde(flatten)]
+    frame: &'a MessageFrame,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    log: Option<&'a LogJson>,
+}
+
+/// One line of `--units` output.
+#[derive(serde::Serialize)]
+struct UnitsLine<'a> {
+    #[serde(rename = "messageId")]
+    message_id: i64,
+    bsm: Bsm,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    vr: Option<VrTag>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    log: Option<&'a LogJson>,
+}
+
+/// A frame of another message type, kept whole.
+#[derive(serde::Serialize)]
+struct OtherLine<'a> {
+    #[serde(rename = "messageId")]
+    message_id: u16,
+    hex: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    log: Option<&'a LogJson>,
 }
 
 /// The CSV columns, SI units in their names.
@@ -51,9 +185,9 @@ fn cell<T: std::fmt::Display>(value: Option<T>) -> String {
     value.map(|v| v.to_string()).unwrap_or_default()
 }
 
-fn csv_row(time_unix_us: Option<i64>, frame: &j2735::raw::MessageFrame) -> String {
+fn csv_row(time_unix_us: Option<i64>, frame: &MessageFrame, tag: Option<VrTag>) -> String {
     let bsm = Bsm::from_raw(&frame.value);
-    let tag = VrTag::unpack(&frame.value.core_data);
+    let tag = tag.unwrap_or(VrTag::NONE);
     // Microseconds as seconds with six decimals, exact (no float rounding).
     let time = time_unix_us.map(|us| {
         let sign = if us < 0 { "-" } else { "" };
@@ -79,69 +213,190 @@ fn csv_row(time_unix_us: Option<i64>, frame: &j2735::raw::MessageFrame) -> Strin
 
 fn print_frame(
     out: &mut impl Write,
-    form: Form,
+    opts: Options,
     time_unix_us: Option<i64>,
-    frame: &j2735::raw::MessageFrame,
-) -> anyhow::Result<()> {
-    match form {
-        Form::Raw => serde_json::to_writer(&mut *out, frame)?,
-        Form::Units => {
-            let bsm = Bsm::from_raw(&frame.value);
-            let tag = VrTag::unpack(&frame.value.core_data);
-            serde_json::to_writer(
-                &mut *out,
-                &UnitsLine {
-                    message_id: frame.message_id,
-                    bsm,
-                    vr: tag,
-                },
-            )?;
-        }
-        Form::Csv => out.write_all(csv_row(time_unix_us, frame).as_bytes())?,
+    frame: &MessageFrame,
+    log: Option<&LogJson>,
+) -> io::Result<()> {
+    match opts.form {
+        Form::Raw => serde_json::to_writer(&mut *out, &RawLine { frame, log })?,
+        Form::Units => serde_json::to_writer(
+            &mut *out,
+            &UnitsLine {
+                message_id: frame.message_id,
+                bsm: Bsm::from_raw(&frame.value),
+                vr: opts.tag_of(frame),
+                log,
+            },
+        )?,
+        Form::Csv => out.write_all(csv_row(time_unix_us, frame, opts.tag_of(frame)).as_bytes())?,
     }
-    out.write_all(b"\n")?;
-    Ok(())
+    out.write_all(b"\n")
 }
 
-/// Decodes every frame of one record; returns how many were bad.
+/// The common name of a J2735 message id (DSRCmsgID), for the summary.
+fn message_name(id: u16) -> Option<&'static str> {
+    Some(match id {
+        18 => "MAP",
+        19 => "SPaT",
+        20 => "BSM",
+        21 => "CSR",
+        22 => "EVA",
+        23 => "ICA",
+        24 => "NMEA",
+        25 => "PDM",
+        26 => "PVD",
+        27 => "RSA",
+        28 => "RTCM",
+        29 => "SRM",
+        30 => "SSM",
+        31 => "TIM",
+        32 => "PSM",
+        _ => return None,
+    })
+}
+
+/// Where a frame of another message type lies in a payload.
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) struct OtherFrame {
+    /// Its DSRCmsgID.
+    pub message_id: u16,
+    /// The MessageFrame's bytes in the payload.
+    pub range: std::ops::Range<usize>,
+}
+
+/// The frame an "unknown message id" error is about: its id and bytes.
+///
+/// The seam to the codec: `j2735::frames` reports a well-formed frame of
+/// another type only as that error, at the start of its envelope. The frame
+/// is the first `id` (extension bit, 15-bit id) at or after the error with
+/// a UPER length determinant that fits. When the codec yields such frames
+/// itself, this function goes.
+pub(crate) fn other_frame(payload: &[u8], err: &FrameError) -> Option<OtherFrame> {
+    let DecodeError::UnknownMessageId(id) = err.error else {
+        return None;
+    };
+    let [high, low] = id.to_be_bytes();
+    let from = err.offset.min(payload.len());
+    (from..payload.len().saturating_sub(2)).find_map(|at| {
+        let b = &payload[at..];
+        if b[0] & 0x7F != high || b[1] != low {
+            return None;
+        }
+        let (header, len) = match b[2] {
+            n if n < 0x80 => (3, usize::from(n)),
+            n if n & 0xC0 == 0x80 => (4, usize::from(n & 0x3F) << 8 | usize::from(*b.get(3)?)),
+            _ => return None,
+        };
+        let end = at + header + len;
+        (len > 0 && end <= payload.len()).then_some(OtherFrame {
+            message_id: id,
+            range: at..end,
+        })
+    })
+}
+
+/// What was decoded so far.
+#[derive(Default)]
+struct Tally {
+    bsm: usize,
+    other: BTreeMap<u16, usize>,
+    bad: usize,
+}
+
+impl Tally {
+    /// `decoded 120 BSM; other messages: MAP (18) 40, SPaT (19) 300`.
+    fn summary(&self) -> String {
+        let other: Vec<String> = self
+            .other
+            .iter()
+            .map(|(id, n)| match message_name(*id) {
+                Some(name) => format!("{name} ({id}) {n}"),
+                None => format!("id {id} {n}"),
+            })
+            .collect();
+        format!(
+            "decoded {} BSM; other messages: {}",
+            self.bsm,
+            other.join(", ")
+        )
+    }
+
+    fn other_count(&self) -> usize {
+        self.other.values().sum()
+    }
+}
+
+/// Decodes every frame of one record.
 fn decode_record(
     out: &mut impl Write,
-    form: Form,
+    opts: Options,
     time_unix_us: Option<i64>,
     bytes: &[u8],
     origin: &str,
-) -> anyhow::Result<usize> {
-    let mut bad = 0;
+    log: Option<&LogMeta>,
+    tally: &mut Tally,
+) -> io::Result<()> {
+    let log = log.map(LogJson::of);
+    // An envelope around another type can be reported more than once.
+    let mut last_other: Option<usize> = None;
     for item in frames(bytes) {
         match item {
-            Ok(found) => print_frame(out, form, time_unix_us, &found.frame)?,
-            Err(err) => {
-                bad += 1;
-                eprintln!("error: {origin}: {err}");
+            Ok(found) => {
+                tally.bsm += 1;
+                print_frame(out, opts, time_unix_us, &found.frame, log.as_ref())?;
             }
+            Err(err) => match other_frame(bytes, &err) {
+                Some(other) if last_other == Some(other.range.start) => {}
+                Some(other) => {
+                    last_other = Some(other.range.start);
+                    *tally.other.entry(other.message_id).or_default() += 1;
+                    if opts.form != Form::Csv {
+                        let line = OtherLine {
+                            message_id: other.message_id,
+                            hex: hex::encode(&bytes[other.range]),
+                            log: log.as_ref(),
+                        };
+                        serde_json::to_writer(&mut *out, &line)?;
+                        out.write_all(b"\n")?;
+                    }
+                }
+                None => {
+                    tally.bad += 1;
+                    eprintln!("error: {origin}: {err}");
+                }
+            },
         }
     }
-    Ok(bad)
+    Ok(())
 }
 
-/// Decodes every record of a recording; returns how many were bad. A
-/// damaged file gives its good records, then the error counts as one bad.
+/// Decodes every record of an in-memory recording. A damaged file gives
+/// its good records, then the error counts as one bad.
 fn decode_recording(
     out: &mut impl Write,
-    form: Form,
+    opts: Options,
     format: recordings::Format,
     bytes: &[u8],
-) -> anyhow::Result<usize> {
-    let mut bad = 0;
+    tally: &mut Tally,
+) -> io::Result<()> {
     let mut records = recordings::read(format, bytes);
     for (index, item) in records.by_ref().enumerate() {
         match item {
             Ok(record) => {
                 let origin = format!("record {}", index + 1);
-                bad += decode_record(out, form, record.time_unix_us, &record.payload, &origin)?;
+                decode_record(
+                    out,
+                    opts,
+                    record.time_unix_us,
+                    &record.payload,
+                    &origin,
+                    None,
+                    tally,
+                )?;
             }
             Err(err) => {
-                bad += 1;
+                tally.bad += 1;
                 eprintln!("error: {format:?} recording: {err}");
             }
         }
@@ -157,8 +412,118 @@ fn decode_recording(
             skipped.fragments
         );
     }
-    Ok(bad)
+    Ok(())
 }
+
+/// Streams an ODE log: one record in memory at a time.
+fn decode_ode(
+    out: &mut impl Write,
+    opts: Options,
+    reader: impl BufRead,
+    hint: Option<LogKind>,
+    tally: &mut Tally,
+) -> io::Result<()> {
+    for item in LogReader::new(reader, hint) {
+        match item {
+            Ok(r) => {
+                let origin = format!("record {} (byte {})", r.log.record, r.log.offset);
+                decode_record(
+                    out,
+                    opts,
+                    r.record.time_unix_us,
+                    &r.record.payload,
+                    &origin,
+                    Some(&r.log),
+                    tally,
+                )?;
+            }
+            Err(err) => {
+                tally.bad += 1;
+                eprintln!("error: ODE log: {err}");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Read buffer: enough for the ODE layout probe to see its 64 KiB at once.
+const READ_BUFFER: usize = 64 * 1024;
+
+/// Decodes INPUT: an ODE log (by file name or content) streamed, anything
+/// else through [`input`].
+fn decode_input(
+    out: &mut impl Write,
+    opts: Options,
+    arg: Option<&str>,
+    tally: &mut Tally,
+) -> anyhow::Result<()> {
+    let (name, mut reader): (Option<&str>, Box<dyn BufRead>) = match arg {
+        None | Some("-") => (
+            None,
+            Box::new(BufReader::with_capacity(READ_BUFFER, io::stdin().lock())),
+        ),
+        Some(path) if std::path::Path::new(path).is_file() => {
+            let file = File::open(path).map_err(|e| anyhow::anyhow!("reading {path}: {e}"))?;
+            (
+                Some(path),
+                Box::new(BufReader::with_capacity(READ_BUFFER, file)),
+            )
+        }
+        Some(_) => return decode_source(out, opts, input::read_source(arg)?, tally),
+    };
+    let prefix = reader.fill_buf()?;
+    let capture = matches!(
+        recordings::detect(None, prefix),
+        Some(recordings::Format::Pcap | recordings::Format::Pcapng)
+    );
+    let hint = name.and_then(LogKind::from_file_name);
+    if !capture && (hint.is_some() || ode::sniff(prefix)) {
+        return Ok(decode_ode(out, opts, reader, hint, tally)?);
+    }
+    let mut bytes = Vec::new();
+    reader.read_to_end(&mut bytes)?;
+    decode_source(out, opts, input::classify(name, bytes), tally)
+}
+
+fn decode_source(
+    out: &mut impl Write,
+    opts: Options,
+    source: Source,
+    tally: &mut Tally,
+) -> anyhow::Result<()> {
+    match source {
+        Source::Recording { format, bytes } => decode_recording(out, opts, format, &bytes, tally)?,
+        Source::Plain(Input::Binary(bytes)) => {
+            decode_record(out, opts, None, &bytes, "input", None, tally)?
+        }
+        Source::Plain(Input::Lines(lines)) => {
+            for (number, line) in lines {
+                let origin = format!("line {number}");
+                let compact: String = line.split_whitespace().collect();
+                match hex::decode(&compact) {
+                    Ok(bytes) => decode_record(out, opts, None, &bytes, &origin, None, tally)?,
+                    Err(err) => {
+                        tally.bad += 1;
+                        eprintln!("error: {origin}: not hex: {err}");
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether an error is stdout closing under us (`decode … | head`).
+fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        cause
+            .downcast_ref::<io::Error>()
+            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Output buffer: one large write per 256 KiB of lines.
+const WRITE_BUFFER: usize = 256 * 1024;
 
 /// Runs the subcommand.
 pub fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
@@ -169,37 +534,82 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
     } else {
         Form::Raw
     };
-    let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    if args.csv {
-        writeln!(out, "{CSV_HEADER}")?;
-    }
-    let mut bad = 0;
-    match input::read_source(args.input.as_deref())? {
-        Source::Recording { format, bytes } => {
-            bad += decode_recording(&mut out, form, format, &bytes)?
+    let opts = Options {
+        form,
+        vr_tag: args.vr_tag,
+    };
+    let stdout = io::stdout();
+    let mut out = io::BufWriter::with_capacity(WRITE_BUFFER, stdout.lock());
+    let mut tally = Tally::default();
+    let result = (|| -> anyhow::Result<()> {
+        if args.csv {
+            writeln!(out, "{CSV_HEADER}")?;
         }
-        Source::Plain(Input::Binary(bytes)) => {
-            bad += decode_record(&mut out, form, None, &bytes, "input")?
-        }
-        Source::Plain(Input::Lines(lines)) => {
-            for (number, line) in lines {
-                let origin = format!("line {number}");
-                let compact: String = line.split_whitespace().collect();
-                match hex::decode(&compact) {
-                    Ok(bytes) => bad += decode_record(&mut out, form, None, &bytes, &origin)?,
-                    Err(err) => {
-                        bad += 1;
-                        eprintln!("error: {origin}: not hex: {err}");
-                    }
-                }
-            }
-        }
+        decode_input(&mut out, opts, args.input.as_deref(), &mut tally)?;
+        out.flush()?;
+        Ok(())
+    })();
+    match result {
+        // A reader that stopped reading wants no more: not an error.
+        Err(err) if is_broken_pipe(&err) => return Ok(ExitCode::SUCCESS),
+        Err(err) => return Err(err),
+        Ok(()) => {}
     }
-    out.flush()?;
-    if bad > 0 {
-        eprintln!("{bad} bad frame(s)");
-        return Ok(ExitCode::FAILURE);
+    if !tally.other.is_empty() {
+        eprintln!("{}", tally.summary());
     }
-    Ok(ExitCode::SUCCESS)
+    let mut failed = false;
+    if tally.bad > 0 {
+        eprintln!("{} bad frame(s)", tally.bad);
+        failed = true;
+    }
+    if args.strict && !tally.other.is_empty() {
+        eprintln!(
+            "{} frame(s) of other message types (--strict)",
+            tally.other_count()
+        );
+        failed = true;
+    }
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn another_type_inside_1609_2_is_found_whole() {
+        // 1609.2 signed data around unsecured data around a TIM (id 31).
+        let tim = [0x00, 0x1f, 0x03, 0xAA, 0xBB, 0xCC];
+        let mut payload = vec![0x03, 0x81, 0x00, 0x40, 0x03, 0x80, tim.len() as u8];
+        payload.extend_from_slice(&tim);
+        payload.extend_from_slice(&[0x80, 0x00, 0x1f]); // signature bytes
+        let err = frames(&payload).next().unwrap().unwrap_err();
+        let found = other_frame(&payload, &err).unwrap();
+        assert_eq!(found.message_id, 31);
+        assert_eq!(&payload[found.range], &tim);
+        let bad = FrameError {
+            offset: 0,
+            error: DecodeError::NoFrame("x".into()),
+        };
+        assert_eq!(other_frame(&payload, &bad), None);
+    }
+
+    #[test]
+    fn summary_names_the_types() {
+        let mut tally = Tally {
+            bsm: 120,
+            ..Tally::default()
+        };
+        tally.other.insert(19, 300);
+        tally.other.insert(18, 40);
+        assert_eq!(
+            tally.summary(),
+            "decoded 120 BSM; other messages: MAP (18) 40, SPaT (19) 300"
+        );
+    }
 }

@@ -71,7 +71,8 @@ pub enum Source {
     Plain(Input),
 }
 
-fn classify(name: Option<&str>, bytes: Vec<u8>) -> Source {
+/// What `bytes` (read from the file `name`, or stdin) hold.
+pub fn classify(name: Option<&str>, bytes: Vec<u8>) -> Source {
     match recordings::detect(name, &bytes) {
         Some(format) if format.is_recording() => Source::Recording { format, bytes },
         // Hex lines with a time in front (lab scripts) keep their times;

@@ -95,19 +95,31 @@ fn select(records: &[Record], window: Window, id: Option<[u8; 4]>) -> (Vec<Item>
             .time_unix_us
             .zip(first)
             .map(|(t, f)| (t - f) as f64 / 1e6);
+        // Frames of other types (TIM, MAP, ...) are played too; they carry no BSM id.
+        let mut last_other = None;
         for found in frames_of(record) {
-            let Ok(found) = found else {
-                skips.undecodable += 1;
-                continue;
+            let (range, bsm_id) = match found {
+                Ok(found) => (found.frame_range, Some(found.frame.value.core_data.id)),
+                Err(e) => match crate::decode::other_frame(&record.payload, &e) {
+                    Some(other) if last_other == Some(other.range.start) => continue,
+                    Some(other) => {
+                        last_other = Some(other.range.start);
+                        (other.range, None)
+                    }
+                    None => {
+                        skips.undecodable += 1;
+                        continue;
+                    }
+                },
             };
             if !window.contains(offset_s) {
                 skips.outside_window += 1;
-            } else if id.is_some_and(|id| found.frame.value.core_data.id != id) {
+            } else if id.is_some_and(|id| bsm_id != Some(id)) {
                 skips.other_id += 1;
             } else {
                 items.push(Item {
                     time_unix_us: record.time_unix_us,
-                    frame: record.payload[found.frame_range].to_vec(),
+                    frame: record.payload[range].to_vec(),
                 });
             }
         }

@@ -90,7 +90,10 @@ fn decode_binary_frames_back_to_back_and_from_stdin() {
 
 #[test]
 fn decode_units_prints_si_values_and_the_vr_tag() {
-    let out = vrbridge(&["decode", "--units", WITH_PART_II], None);
+    let out = vrbridge(
+        &["decode", "--units", "--vr-tag", "always", WITH_PART_II],
+        None,
+    );
     assert!(out.status.success());
     let line = &stdout_lines(&out)[0];
     assert_eq!(line["bsm"]["temporary_id"], "24EF0000");
@@ -139,11 +142,13 @@ fn encode_names_the_line_and_the_field_that_is_wrong() {
 }
 
 #[test]
-fn decode_of_an_unknown_message_id_names_it() {
+fn decode_of_another_message_id_names_it_and_only_strict_fails() {
     let spat = CORE_ONLY.replacen("0014", "0013", 1);
     let out = vrbridge(&["decode", &spat], None);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown message id 19"));
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("other messages: SPaT (19) 1"));
+    let strict = vrbridge(&["decode", "--strict", &spat], None);
+    assert!(!strict.status.success());
 }
 
 #[test]

@@ -32,6 +32,17 @@ fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// Each line as JSON, without the `log` object ODE logs add.
+fn without_log(text: &str) -> Vec<serde_json::Value> {
+    text.lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("log");
+            v
+        })
+        .collect()
+}
+
 /// What `decode` prints for the bundled hex frames, in that order.
 fn expected_from_hex(flag: &str) -> String {
     let out = vrbridge(&["decode", flag, &sample("bsm-frames.hex")], None);
@@ -57,7 +68,12 @@ fn every_recording_format_decodes_to_the_same_lines_as_the_frames() {
                 "{name}: {}",
                 String::from_utf8_lossy(&out.stderr)
             );
-            assert_eq!(&stdout(&out), want, "{name} {flag}");
+            // ODE logs add their own fields ("log") to each line.
+            assert_eq!(
+                without_log(&stdout(&out)),
+                without_log(want),
+                "{name} {flag}"
+            );
         }
     }
 }
@@ -73,7 +89,16 @@ fn a_capture_is_found_by_its_magic_even_from_stdin() {
 
 #[test]
 fn csv_has_si_columns_and_the_capture_time() {
-    let out = vrbridge(&["decode", "--csv", &sample("bench-sample.pcapng")], None);
+    let out = vrbridge(
+        &[
+            "decode",
+            "--csv",
+            "--vr-tag",
+            "always",
+            &sample("bench-sample.pcapng"),
+        ],
+        None,
+    );
     assert!(out.status.success());
     let text = stdout(&out);
     let lines: Vec<&str> = text.lines().collect();
