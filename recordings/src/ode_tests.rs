@@ -235,3 +235,43 @@ fn memory_stays_bounded_on_a_long_log() {
     let count = LogReader::new(source, None).filter(Result::is_ok).count();
     assert_eq!(count, 20_000);
 }
+
+mod damage {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Any bytes, any changes to a log of any layout, any cut of its
+        /// gzip form: the reader ends, never panics, and every record it
+        /// gives fits the log.
+        #[test]
+        fn damaged_logs_never_panic(
+            which in 0usize..10,
+            edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..6),
+            cut in any::<prop::sample::Index>(),
+            noise in proptest::collection::vec(any::<u8>(), 0..300),
+        ) {
+            let (layout, kind, sources) = layouts()[which];
+            let mut bytes = log(layout, 12, sources);
+            for (at, value) in edits {
+                let i = at.index(bytes.len());
+                bytes[i] = value;
+            }
+            for hint in [kind, None] {
+                let items = read_all(&bytes, hint);
+                prop_assert!(items.len() <= 12 + 1 + bytes.len() / 2);
+                for item in items.iter().flatten() {
+                    prop_assert!(item.record.payload.len() <= MAX_PAYLOAD);
+                }
+            }
+            let gz = gzip(&bytes);
+            let end = cut.index(gz.len() + 1);
+            let _ = read_all(&gz[..end], kind);
+            let _ = sniff(&gz[..end]);
+            let _ = read_all(&noise, None);
+            let _ = sniff(&noise);
+        }
+    }
+}
