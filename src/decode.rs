@@ -33,7 +33,7 @@ pub struct DecodeArgs {
     /// The J2735 form: field names and raw integers, one object per frame (default).
     #[arg(long, conflicts_with_all = ["units", "csv"])]
     json: bool,
-    /// SI units and the VR tag instead of raw integers.
+    /// SI units instead of raw integers, and the VR tag (see --vr-tag).
     #[arg(long, conflicts_with = "csv")]
     units: bool,
     /// CSV in SI units, one row per BSM: time, id, position, speed,

@@ -235,6 +235,10 @@ fn the_2017_layouts_decode_whatever_the_file_is_called() {
         assert_eq!(log["source"], source, "{name}");
         assert_eq!(log["utc"], "2018-05-01T15:10:25.399Z", "{name}");
     }
+    for name in ["bsmTx_2017.bin", "rxMsg_2017.bin"] {
+        let (ids, _) = replay_to(dir.join(name).to_str().unwrap(), "127.0.0.30");
+        assert_eq!(ids.len(), 16, "{name}");
+    }
     let rx = vrbridge(
         &["decode", dir.join("rxMsg_2017.bin").to_str().unwrap()],
         None,
@@ -272,46 +276,41 @@ fn a_damaged_record_is_reported_with_its_place_and_decoding_goes_on() {
     assert_eq!(lines[2]["log"]["offset"], 654);
 }
 
+/// Replays `path` to a receiver on `ip` 10^5 times as fast as recorded;
+/// the message ids of the datagrams received, and replay's stderr.
+fn replay_to(path: &str, ip: &str) -> (Vec<u16>, String) {
+    let receiver = UdpSocket::bind(format!("{ip}:0")).unwrap();
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .unwrap();
+    let to = format!("udp://{}", receiver.local_addr().unwrap());
+    // Drain while replay sends: 393 datagrams would fill a socket buffer.
+    let counter = std::thread::spawn(move || {
+        let mut buf = [0u8; 65_536];
+        let mut ids = Vec::new();
+        while let Ok(n) = receiver.recv(&mut buf) {
+            if n < 2 {
+                break;
+            }
+            ids.push(u16::from_be_bytes([buf[0] & 0x7f, buf[1]]));
+        }
+        ids
+    });
+    // The samples span 45 min, 5 min and 21 h.
+    let out = vrbridge(&["replay", path, "--to", &to, "--speed", "100000"], None);
+    assert!(out.status.success(), "{path}: {}", stderr(&out));
+    (counter.join().unwrap(), stderr(&out))
+}
+
 #[test]
 fn replay_sends_every_record_of_each_sample_at_the_logs_times() {
     for (i, want) in SAMPLES.iter().enumerate() {
-        let receiver = UdpSocket::bind(format!("127.0.0.{}:0", 20 + i)).unwrap();
-        receiver
-            .set_read_timeout(Some(Duration::from_secs(2)))
-            .unwrap();
-        let to = format!("udp://{}", receiver.local_addr().unwrap());
-        // Drain while replay sends: 393 datagrams would fill a socket buffer.
-        let counter = std::thread::spawn(move || {
-            let mut buf = [0u8; 65_536];
-            let mut ids = Vec::new();
-            while let Ok(n) = receiver.recv(&mut buf) {
-                ids.push(u16::from_be_bytes([buf[0] & 0x7f, buf[1]]));
-                if n == 0 {
-                    break;
-                }
-            }
-            ids
-        });
-        // The samples span 45 min, 5 min and 21 h: played 10^5 times as fast.
-        let out = vrbridge(
-            &[
-                "replay",
-                &public(want.name),
-                "--to",
-                &to,
-                "--speed",
-                "100000",
-            ],
-            None,
-        );
-        assert!(out.status.success(), "{}: {}", want.name, stderr(&out));
-        let err = stderr(&out);
+        let (ids, err) = replay_to(&public(want.name), &format!("127.0.0.{}", 20 + i));
         assert!(
             err.contains(&format!("sent {} frame(s)", want.records)),
             "{}: {err}",
             want.name
         );
-        let ids = counter.join().unwrap();
         assert_eq!(ids.len(), want.records, "{}", want.name);
         assert_eq!(ids.iter().filter(|&&id| id == 20).count(), want.bsm);
         assert_eq!(ids.iter().filter(|&&id| id == 31).count(), want.tim);
