@@ -304,14 +304,7 @@ fn choose(
     }
     match best {
         Some((layout, p)) if p.records > 0 => {
-            let kind = hint.or(match layout.header {
-                Header::Bsm2017 => Some(LogKind::Bsm),
-                Header::RxMsg2017 => Some(LogKind::RxMsg),
-                Header::DnMsg => Some(LogKind::DnMsg),
-                // Only rxMsg numbers sources beyond EV/RV.
-                Header::Source2018 if p.highest_source >= 2 => Some(LogKind::RxMsg),
-                Header::Source2018 => None,
-            });
+            let kind = kind_of(layout, hint, bytes, ended);
             Ok((layout, kind, p))
         }
         _ => Err(match first_cut {
@@ -324,6 +317,59 @@ fn choose(
             None => OdeError::NoLayout { tried },
         }),
     }
+}
+
+/// Whether a plausible record starts at the front of `bytes` and is
+/// followed by another (or by the end of the log): where to resume after
+/// damage.
+fn starts_here(layout: Layout, bytes: &[u8], ended: bool, bsm_log: bool) -> bool {
+    let Ok(first) = read_at(layout, bytes, ended, Check::Plausible, bsm_log) else {
+        return false;
+    };
+    let rest = &bytes[first.record_len..];
+    (rest.is_empty() && ended)
+        || matches!(
+            read_at(layout, rest, ended, Check::Plausible, bsm_log),
+            Ok(_) | Err(Problem::Short(_))
+        )
+}
+
+/// For a log whose first record no layout reads: the layout that reads
+/// the most records from the first place where one fits, and that place.
+fn choose_after_damage(
+    bytes: &[u8],
+    ended: bool,
+    hint: Option<LogKind>,
+) -> Option<(Layout, Option<LogKind>, usize)> {
+    let bsm_log = hint == Some(LogKind::Bsm);
+    let mut best: Option<(Layout, usize, usize)> = None;
+    for layout in LogKind::candidates(hint) {
+        let Some(skip) =
+            (1..bytes.len()).find(|&at| starts_here(layout, &bytes[at..], ended, bsm_log))
+        else {
+            continue;
+        };
+        let p = probe(layout, &bytes[skip..], ended, bsm_log);
+        if p.failure.is_none() && best.is_none_or(|(_, _, records)| p.records > records) {
+            best = Some((layout, skip, p.records));
+        }
+    }
+    best.map(|(layout, skip, _)| (layout, kind_of(layout, hint, &bytes[skip..], ended), skip))
+}
+
+/// The kind of a log in `layout`: the hint, else what the layout (or, in
+/// the 2018 layout, the sources in `bytes`) says.
+fn kind_of(layout: Layout, hint: Option<LogKind>, bytes: &[u8], ended: bool) -> Option<LogKind> {
+    hint.or(match layout.header {
+        Header::Bsm2017 => Some(LogKind::Bsm),
+        Header::RxMsg2017 => Some(LogKind::RxMsg),
+        Header::DnMsg => Some(LogKind::DnMsg),
+        // Only rxMsg numbers sources beyond EV/RV.
+        Header::Source2018 if probe(layout, bytes, ended, false).highest_source >= 2 => {
+            Some(LogKind::RxMsg)
+        }
+        Header::Source2018 => None,
+    })
 }
 
 /// Inflates as much of a gzip prefix as it holds.
@@ -395,7 +441,9 @@ impl<'a> LogReader<'a> {
         })
     }
 
-    /// Picks the layout from the first bytes.
+    /// Picks the layout from the first bytes. When none reads the first
+    /// record but one reads on from a later byte, the log is damaged at its
+    /// start: that is reported as a bad first record and reading goes on.
     fn detect(&mut self) -> Result<Option<(Layout, Option<LogKind>)>, OdeError> {
         if self.window.fill(PROBE_BYTES) == 0 {
             return match self.io_error() {
@@ -404,8 +452,26 @@ impl<'a> LogReader<'a> {
             };
         }
         let ended = self.window.ended();
-        match choose(self.window.peek(PROBE_BYTES), ended, self.hint) {
+        let bytes = self.window.peek(PROBE_BYTES);
+        match choose(bytes, ended, self.hint) {
             Ok((layout, kind, _)) => Ok(Some((layout, kind))),
+            Err(OdeError::NoLayout { tried }) => match choose_after_damage(bytes, ended, self.hint)
+            {
+                Some((layout, kind, skip)) => {
+                    self.chosen = Some((layout, kind));
+                    self.record = 1;
+                    self.window.advance(skip);
+                    Err(OdeError::BadRecord {
+                        record: 1,
+                        offset: 0,
+                        reason: format!(
+                            "no layout reads it; the log is {layout} from byte {skip} on"
+                        ),
+                        resumed_at: Some(skip as u64),
+                    })
+                }
+                None => Err(self.io_error().unwrap_or(OdeError::NoLayout { tried })),
+            },
             Err(e) => Err(self.io_error().unwrap_or(e)),
         }
     }
@@ -419,17 +485,7 @@ impl<'a> LogReader<'a> {
                 return None;
             }
             let ended = self.window.ended();
-            let bytes = self.window.peek(2 * MAX_RECORD);
-            let Ok(first) = read_at(layout, bytes, ended, Check::Plausible, bsm_log) else {
-                continue;
-            };
-            let rest = &bytes[first.record_len..];
-            let next_fits = (rest.is_empty() && ended)
-                || matches!(
-                    read_at(layout, rest, ended, Check::Plausible, bsm_log),
-                    Ok(_) | Err(Problem::Short(_))
-                );
-            if next_fits {
+            if starts_here(layout, self.window.peek(2 * MAX_RECORD), ended, bsm_log) {
                 return Some(self.window.offset());
             }
         }

@@ -166,6 +166,34 @@ fn a_bad_record_is_reported_with_its_number_and_offset_and_reading_goes_on() {
 }
 
 #[test]
+fn a_log_damaged_at_its_start_is_read_from_its_first_good_record() {
+    for (layout, kind, sources) in layouts() {
+        let good = log(layout, 10, sources);
+        let first_len = encode(layout, &fields(0, 0), &payload(0)).len();
+        let mut bytes = good.clone();
+        bytes[..first_len].fill(0xEE);
+        for hint in [kind, None] {
+            let items = read_all(&bytes, hint);
+            assert_eq!(items.len(), 10, "{layout} {hint:?}");
+            match &items[0] {
+                Err(OdeError::BadRecord {
+                    record: 1,
+                    offset: 0,
+                    reason,
+                    resumed_at,
+                }) => {
+                    assert_eq!(*resumed_at, Some(first_len as u64), "{layout}: {reason}");
+                    assert!(reason.contains(&layout.name()), "{reason}");
+                }
+                other => panic!("{layout}: {other:?}"),
+            }
+            assert_eq!(items[1].as_ref().unwrap().record.payload, payload(1));
+            assert_eq!(items[1].as_ref().unwrap().log.record, 2);
+        }
+    }
+}
+
+#[test]
 fn a_cut_log_gives_its_records_then_says_where_it_was_cut() {
     let layout = Layout {
         header: Header::Source2018,
