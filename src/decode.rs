@@ -457,27 +457,27 @@ fn decode_input(
     arg: Option<&str>,
     tally: &mut Tally,
 ) -> anyhow::Result<()> {
-    let (name, mut reader): (Option<&str>, Box<dyn BufRead>) = match arg {
-        None | Some("-") => (
-            None,
-            Box::new(BufReader::with_capacity(READ_BUFFER, io::stdin().lock())),
-        ),
+    let (name, mut source): (Option<&str>, Box<dyn Read>) = match arg {
+        None | Some("-") => (None, Box::new(io::stdin().lock())),
         Some(path) if std::path::Path::new(path).is_file() => {
             let file = File::open(path).map_err(|e| anyhow::anyhow!("reading {path}: {e}"))?;
-            (
-                Some(path),
-                Box::new(BufReader::with_capacity(READ_BUFFER, file)),
-            )
+            (Some(path), Box::new(file))
         }
         Some(_) => return decode_source(out, opts, input::read_source(arg)?, tally),
     };
-    let prefix = reader.fill_buf()?;
+    // The whole probe window, however a pipe splits it into reads.
+    let mut prefix = Vec::with_capacity(READ_BUFFER);
+    (&mut source)
+        .take(READ_BUFFER as u64)
+        .read_to_end(&mut prefix)?;
     let capture = matches!(
-        recordings::detect(None, prefix),
+        recordings::detect(None, &prefix),
         Some(recordings::Format::Pcap | recordings::Format::Pcapng)
     );
     let hint = name.and_then(LogKind::from_file_name);
-    if !capture && (hint.is_some() || ode::sniff(prefix)) {
+    let is_ode = !capture && (hint.is_some() || ode::sniff(&prefix));
+    let mut reader = BufReader::with_capacity(READ_BUFFER, io::Cursor::new(prefix).chain(source));
+    if is_ode {
         return Ok(decode_ode(out, opts, reader, hint, tally)?);
     }
     let mut bytes = Vec::new();

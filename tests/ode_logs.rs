@@ -316,3 +316,27 @@ fn replay_sends_every_record_of_each_sample_at_the_logs_times() {
         assert_eq!(ids.iter().filter(|&&id| id == 31).count(), want.tim);
     }
 }
+
+#[test]
+fn a_log_piped_in_small_pieces_is_still_found_by_its_content() {
+    let bytes = std::fs::read(public("bsmTx.bin")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["decode", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || {
+        for piece in bytes.chunks(64) {
+            stdin.write_all(piece).unwrap();
+            stdin.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(3));
+        }
+    });
+    writer.join().unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(json_lines(&out).len(), 16);
+}
