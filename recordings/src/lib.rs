@@ -27,8 +27,10 @@ mod json_lines;
 mod line_reader;
 mod link;
 pub mod ode;
+mod ode_detect;
 mod ode_error;
 mod ode_layout;
+mod ode_meta;
 mod ode_security;
 #[cfg(test)]
 mod ode_tests;
