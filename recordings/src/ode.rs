@@ -6,7 +6,10 @@
 //! inflating gzip (found by its magic `1f 8b`, not the file name). Which
 //! layout the log uses is found from its content: each candidate reads the
 //! first 64 KiB and the first that reads them consistently (plausible times
-//! and positions, every record where the last one ended) is used. A damaged
+//! and positions, every record where the last one ended) is used; failing
+//! that, the one that reads them by its structure alone (a logger without a
+//! time fix); failing that, the one that reads on from a later byte (damage
+//! at the start); else the error says why each layout failed. A damaged
 //! record gives an [`OdeError::BadRecord`] and reading goes on at the next
 //! record that is plausible and followed by another.
 //!

@@ -42,7 +42,7 @@ pub(crate) struct Probe {
     cut: Option<(usize, usize)>,
 }
 
-fn probe(layout: Layout, bytes: &[u8], ended: bool, bsm_log: bool) -> Probe {
+fn probe(layout: Layout, bytes: &[u8], ended: bool, bsm_log: bool, check: Check) -> Probe {
     let mut p = Probe {
         records: 0,
         consumed: 0,
@@ -52,7 +52,7 @@ fn probe(layout: Layout, bytes: &[u8], ended: bool, bsm_log: bool) -> Probe {
     };
     while p.consumed < bytes.len() {
         let rest = &bytes[p.consumed..];
-        match read_at(layout, rest, ended, Check::Plausible, bsm_log) {
+        match read_at(layout, rest, ended, check, bsm_log) {
             Ok(parsed) => {
                 p.records += 1;
                 p.consumed += parsed.record_len;
@@ -96,7 +96,7 @@ pub(crate) fn choose(
     // A log cut inside its first record, as the likeliest layout sees it.
     let mut first_cut = None;
     for layout in LogKind::candidates(hint) {
-        let p = probe(layout, bytes, ended, bsm_log);
+        let p = probe(layout, bytes, ended, bsm_log, Check::Plausible);
         if p.failure.is_none() && p.records > 0 {
             best = Some((layout, p));
             break;
@@ -111,6 +111,9 @@ pub(crate) fn choose(
         if best.as_ref().is_none_or(|(_, b)| p.records > b.records) {
             best = Some((layout, p));
         }
+    }
+    if best.as_ref().is_none_or(|(_, b)| b.records == 0) && first_cut.is_none() {
+        best = structural(bytes, ended, hint).or(best);
     }
     match best {
         Some((layout, p)) if p.records > 0 => {
@@ -127,6 +130,18 @@ pub(crate) fn choose(
             None => OdeError::NoLayout { tried },
         }),
     }
+}
+
+/// For a log whose times or positions are not plausible (a logger without
+/// a fix): the layout that reads every record of the first bytes by the
+/// layout's own rules alone, at least two of them or all there is.
+fn structural(bytes: &[u8], ended: bool, hint: Option<LogKind>) -> Option<(Layout, Probe)> {
+    let bsm_log = hint == Some(LogKind::Bsm);
+    LogKind::candidates(hint)
+        .into_iter()
+        .map(|layout| (layout, probe(layout, bytes, ended, bsm_log, Check::Layout)))
+        .filter(|(_, p)| p.failure.is_none() && (p.records >= 2 || p.consumed == bytes.len()))
+        .reduce(|a, b| if b.1.records > a.1.records { b } else { a })
 }
 
 /// Whether a plausible record starts at the front of `bytes` and is
@@ -159,7 +174,7 @@ pub(crate) fn choose_after_damage(
         else {
             continue;
         };
-        let p = probe(layout, &bytes[skip..], ended, bsm_log);
+        let p = probe(layout, &bytes[skip..], ended, bsm_log, Check::Plausible);
         if p.failure.is_none() && best.is_none_or(|(_, _, records)| p.records > records) {
             best = Some((layout, skip, p.records));
         }
@@ -175,7 +190,9 @@ fn kind_of(layout: Layout, hint: Option<LogKind>, bytes: &[u8], ended: bool) -> 
         Header::RxMsg2017 => Some(LogKind::RxMsg),
         Header::DnMsg => Some(LogKind::DnMsg),
         // Only rxMsg numbers sources beyond EV/RV.
-        Header::Source2018 if probe(layout, bytes, ended, false).highest_source >= 2 => {
+        Header::Source2018
+            if probe(layout, bytes, ended, false, Check::Layout).highest_source >= 2 =>
+        {
             Some(LogKind::RxMsg)
         }
         Header::Source2018 => None,
@@ -203,8 +220,10 @@ pub fn sniff(prefix: &[u8]) -> bool {
     } else {
         prefix
     };
-    match choose(bytes, false, None) {
-        Ok((_, _, p)) => p.failure.is_none() && (p.records >= 2 || p.consumed == bytes.len()),
-        Err(_) => false,
-    }
+    // Plausible times and positions only: content detection must not
+    // take other binary data for a log.
+    LogKind::candidates(None).into_iter().any(|layout| {
+        let p = probe(layout, bytes, false, false, Check::Plausible);
+        p.failure.is_none() && (p.records >= 2 || (p.records == 1 && p.consumed == bytes.len()))
+    })
 }

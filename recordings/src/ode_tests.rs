@@ -194,6 +194,30 @@ fn a_log_damaged_at_its_start_is_read_from_its_first_good_record() {
 }
 
 #[test]
+fn a_log_without_plausible_times_is_read_by_its_structure() {
+    // A logger without a time fix writes utcTimeInSec 0.
+    let layout = Layout {
+        header: Header::Source2018,
+        newline: true,
+    };
+    let bytes: Vec<u8> = (0..5)
+        .flat_map(|i| {
+            let f = Fields {
+                utc_sec: 0,
+                ..fields(0, i)
+            };
+            encode(layout, &f, &payload(i as usize))
+        })
+        .collect();
+    let items = read_all(&bytes, Some(LogKind::Bsm));
+    assert_eq!(items.len(), 5);
+    assert!(items.iter().all(Result::is_ok), "{items:?}");
+    assert_eq!(items[0].as_ref().unwrap().log.layout, layout);
+    // Content detection stays strict.
+    assert!(!sniff(&bytes));
+}
+
+#[test]
 fn a_cut_log_gives_its_records_then_says_where_it_was_cut() {
     let layout = Layout {
         header: Header::Source2018,
