@@ -5,6 +5,7 @@
 use crate::error::ReadError;
 use crate::line_reader::LineReader;
 use crate::record::{unspecified, Record, Transport};
+use crate::stream::Stream;
 
 fn parse_line(number: usize, line: &str) -> Result<Record, ReadError> {
     let bad = |reason: String| ReadError::BadLine {
@@ -47,9 +48,10 @@ fn parse_line(number: usize, line: &str) -> Result<Record, ReadError> {
     })
 }
 
-/// Reads hex lines (`#` lines are comments); the first bad line ends it.
-pub(crate) fn reader(text: &str) -> LineReader<'_> {
-    LineReader::new(text, parse_line, true)
+/// Reads hex lines (`#` lines are comments); a bad line is reported and
+/// the reading goes on.
+pub(crate) fn reader(stream: Stream<'_>) -> LineReader<'_> {
+    LineReader::new(stream, parse_line, true)
 }
 
 #[cfg(test)]
@@ -59,8 +61,8 @@ mod tests {
     #[test]
     fn bare_and_timed_lines() {
         let text = "# comment\n00 14 aa bb\n1702566000.5 0014cc\n1702566001,0014dd\n1702566002 14\nzz\n0014";
-        let items: Vec<_> = reader(text).collect();
-        assert_eq!(items.len(), 5);
+        let items: Vec<_> = reader(Stream::new(text.as_bytes())).collect();
+        assert_eq!(items.len(), 6);
         assert_eq!(
             items[0].as_ref().unwrap().payload,
             vec![0, 0x14, 0xaa, 0xbb]
@@ -73,5 +75,7 @@ mod tests {
         assert_eq!(items[2].as_ref().unwrap().payload, vec![0, 0x14, 0xdd]);
         assert_eq!(items[3].as_ref().unwrap().payload, vec![0x14]);
         assert!(matches!(items[4], Err(ReadError::BadLine { line: 6, .. })));
+        // The line after the bad one is still read.
+        assert_eq!(items[5].as_ref().unwrap().payload, vec![0, 0x14]);
     }
 }

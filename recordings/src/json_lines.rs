@@ -7,6 +7,7 @@ use crate::error::ReadError;
 use crate::flush::{FlushClock, FlushPolicy};
 use crate::line_reader::LineReader;
 use crate::record::{unspecified, Direction, Record, Transport};
+use crate::stream::Stream;
 use serde::Deserialize;
 use std::io::{self, Write};
 use std::net::SocketAddr;
@@ -131,9 +132,10 @@ pub(crate) fn looks_like(bytes: &[u8]) -> bool {
         .is_some_and(|l| l.starts_with('{') && l.contains("\"hex\""))
 }
 
-/// Reads JSON lines; blank lines are skipped; the first bad line ends it.
-pub(crate) fn reader(text: &str) -> LineReader<'_> {
-    LineReader::new(text, parse_line, false)
+/// Reads JSON lines; blank lines are skipped; a bad line is reported and
+/// the reading goes on.
+pub(crate) fn reader(stream: Stream<'_>) -> LineReader<'_> {
+    LineReader::new(stream, parse_line, false)
 }
 
 #[cfg(test)]
@@ -152,14 +154,14 @@ mod tests {
         let line = line_of(&record);
         assert!(line.contains("\"direction\":\"tx\""), "{line}");
         assert!(line.contains("\"peer\":\"10.0.0.2:1516\""), "{line}");
-        let back: Vec<_> = reader(&line).collect();
+        let back: Vec<_> = reader(Stream::new(line.as_bytes())).collect();
         assert_eq!(back, vec![Ok(record)]);
     }
 
     #[test]
     fn short_form_and_a_cut_last_line() {
         let text = "{\"time_unix_ms\":1000,\"direction\":\"rx\",\"transport\":\"mqtt\",\"peer\":\"127.0.0.1:1883\",\"hex\":\"0014\"}\n{\"time_unix_ms\":11";
-        let items: Vec<_> = reader(text).collect();
+        let items: Vec<_> = reader(Stream::new(text.as_bytes())).collect();
         assert_eq!(items.len(), 2);
         let first = items[0].as_ref().unwrap();
         assert_eq!(first.time_unix_us, Some(1_000_000));

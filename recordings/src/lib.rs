@@ -8,9 +8,10 @@
 //!   and addresses.
 //! - Writers: [`PcapngWriter`] (Ethernet/IPv4/UDP packets synthesised around
 //!   each datagram) and [`JsonLinesWriter`].
-//! - Readers: [`read`] over pcap, pcapng, our JSON lines, hex-per-line text
-//!   and the USDOT ODE `bsmTx` / `rxMsg` binary logs; [`detect`] picks the
-//!   format from magic bytes and the file name.
+//! - Readers: [`read_from`] (streaming, bounded memory) and [`read`] over
+//!   pcap, pcapng, our JSON lines, the USDOT ODE's JSON, hex-per-line text,
+//!   the ODE `bsmTx` / `rxMsg` binary logs and raw binary frames;
+//!   [`detect`] / [`sniff`] tell the format from the content.
 //! - [`frames_of`]: the J2735 frames inside a record.
 //! - [`pacing`]: replay scheduling; [`ifm`]: RSU 4.1 Immediate Forward text.
 
@@ -25,15 +26,18 @@ mod json_lines;
 mod line_reader;
 mod link;
 mod ode;
+mod ode_json;
 pub mod pacing;
 mod packets;
 mod pcap_read;
 mod pcapng_read;
 mod pcapng_write;
+mod raw_frames;
 mod record;
+mod stream;
 mod synth;
 
-pub use detect::{detect, read, Format, Records};
+pub use detect::{detect, read, read_from, sniff, Format, Records, DETECT_PREFIX};
 pub use error::ReadError;
 pub use flush::FlushPolicy;
 pub use json_lines::JsonLinesWriter;

@@ -1,5 +1,7 @@
-//! From a captured packet to its UDP datagram: link layers (Ethernet with
-//! VLAN tags, raw IP, Linux cooked SLL / SLL2, BSD loopback), IPv4, IPv6.
+//! From a captured packet to its UDP datagram or WAVE Short Message: link
+//! layers (Ethernet with VLAN tags, raw IP, Linux cooked SLL / SLL2, BSD
+//! loopback, 802.11 with or without a radiotap header), IPv4, IPv6, and
+//! WSMP (ethertype 0x88DC) on any of the Ethernet-typed links.
 
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr};
 
@@ -17,6 +19,10 @@ pub(crate) const LINKTYPE_IPV4: u32 = 228;
 pub(crate) const LINKTYPE_IPV6: u32 = 229;
 /// LINKTYPE_LINUX_SLL2.
 pub(crate) const LINKTYPE_LINUX_SLL2: u32 = 276;
+/// LINKTYPE_IEEE802_11: 802.11 frames, no radio header.
+pub(crate) const LINKTYPE_IEEE802_11: u32 = 105;
+/// LINKTYPE_IEEE802_11_RADIOTAP: a radiotap header, then the 802.11 frame.
+pub(crate) const LINKTYPE_IEEE802_11_RADIOTAP: u32 = 127;
 /// OpenBSD's DLT_RAW number (14), which some files carry as a link type.
 const LINKTYPE_RAW_OPENBSD: u32 = 14;
 
@@ -32,14 +38,17 @@ pub(crate) fn supported(linktype: u32) -> bool {
             | LINKTYPE_IPV4
             | LINKTYPE_IPV6
             | LINKTYPE_LINUX_SLL2
+            | LINKTYPE_IEEE802_11
+            | LINKTYPE_IEEE802_11_RADIOTAP
     )
 }
 
-/// A packet that carries no UDP datagram we can read. Not an error of the
-/// file: captures hold ARP, TCP, fragments; readers count and skip these.
+/// A packet that carries no datagram we can read. Not an error of the
+/// file: captures hold ARP, TCP, fragments, beacons; readers count and skip
+/// these.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum NotUdp {
-    /// Not IP, or IP but not UDP.
+    /// Neither UDP nor WSMP.
     OtherProtocol,
     /// Cut short by the capture's snap length or malformed.
     Short,
@@ -55,10 +64,23 @@ pub(crate) struct Udp<'a> {
     pub payload: &'a [u8],
 }
 
+/// What a packet carries for us.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Datagram<'a> {
+    /// A UDP datagram (a radio's forward stream, our own traffic).
+    Udp(Udp<'a>),
+    /// A WAVE Short Message, from its WSMP header to the end of the packet.
+    Wsmp(&'a [u8]),
+}
+
 const ETHERTYPE_IPV4: u16 = 0x0800;
 const ETHERTYPE_IPV6: u16 = 0x86dd;
 const ETHERTYPE_VLAN: u16 = 0x8100;
 const ETHERTYPE_QINQ: u16 = 0x88a8;
+/// IEEE 1609.3 WAVE Short Message Protocol.
+const ETHERTYPE_WSMP: u16 = 0x88dc;
+/// 802.2 LLC with a SNAP header: DSAP AA, SSAP AA, UI, OUI 00-00-00.
+const LLC_SNAP: [u8; 6] = [0xaa, 0xaa, 0x03, 0, 0, 0];
 const IP_PROTO_UDP: u8 = 17;
 
 fn be16(bytes: &[u8], at: usize) -> Option<u16> {
@@ -66,7 +88,20 @@ fn be16(bytes: &[u8], at: usize) -> Option<u16> {
 }
 
 /// The UDP datagram of a packet captured on link type `linktype`.
+#[cfg(test)]
 pub(crate) fn udp_of(linktype: u32, packet: &[u8]) -> Result<Udp<'_>, NotUdp> {
+    match datagram_of(linktype, packet)? {
+        Datagram::Udp(udp) => Ok(udp),
+        Datagram::Wsmp(_) => Err(NotUdp::OtherProtocol),
+    }
+}
+
+fn as_udp(r: Result<Udp<'_>, NotUdp>) -> Result<Datagram<'_>, NotUdp> {
+    r.map(Datagram::Udp)
+}
+
+/// What a packet captured on link type `linktype` carries.
+pub(crate) fn datagram_of(linktype: u32, packet: &[u8]) -> Result<Datagram<'_>, NotUdp> {
     match linktype {
         LINKTYPE_ETHERNET => {
             let mut at = 12;
@@ -78,12 +113,17 @@ pub(crate) fn udp_of(linktype: u32, packet: &[u8]) -> Result<Udp<'_>, NotUdp> {
             }
             by_ethertype(ethertype, &packet[at + 2..])
         }
-        LINKTYPE_RAW | LINKTYPE_RAW_OPENBSD => ip(packet),
-        LINKTYPE_IPV4 => ipv4(packet),
-        LINKTYPE_IPV6 => ipv6(packet),
+        LINKTYPE_RAW | LINKTYPE_RAW_OPENBSD => as_udp(ip(packet)),
+        LINKTYPE_IPV4 => as_udp(ipv4(packet)),
+        LINKTYPE_IPV6 => as_udp(ipv6(packet)),
         LINKTYPE_LINUX_SLL => {
             let protocol = be16(packet, 14).ok_or(NotUdp::Short)?;
             by_ethertype(protocol, &packet[16..])
+        }
+        LINKTYPE_IEEE802_11 => ieee802_11(packet, false),
+        LINKTYPE_IEEE802_11_RADIOTAP => {
+            let (header_len, fcs) = radiotap(packet)?;
+            ieee802_11(&packet[header_len..], fcs)
         }
         LINKTYPE_LINUX_SLL2 => {
             let protocol = be16(packet, 0).ok_or(NotUdp::Short)?;
@@ -100,8 +140,8 @@ pub(crate) fn udp_of(linktype: u32, packet: &[u8]) -> Result<Udp<'_>, NotUdp> {
                 family
             };
             match family {
-                2 => ipv4(&packet[4..]),
-                24 | 28 | 30 => ipv6(&packet[4..]),
+                2 => as_udp(ipv4(&packet[4..])),
+                24 | 28 | 30 => as_udp(ipv6(&packet[4..])),
                 _ => Err(NotUdp::OtherProtocol),
             }
         }
@@ -109,12 +149,90 @@ pub(crate) fn udp_of(linktype: u32, packet: &[u8]) -> Result<Udp<'_>, NotUdp> {
     }
 }
 
-fn by_ethertype(ethertype: u16, body: &[u8]) -> Result<Udp<'_>, NotUdp> {
+fn by_ethertype(ethertype: u16, body: &[u8]) -> Result<Datagram<'_>, NotUdp> {
     match ethertype {
-        ETHERTYPE_IPV4 => ipv4(body),
-        ETHERTYPE_IPV6 => ipv6(body),
+        ETHERTYPE_IPV4 => ipv4(body).map(Datagram::Udp),
+        ETHERTYPE_IPV6 => ipv6(body).map(Datagram::Udp),
+        ETHERTYPE_WSMP if body.is_empty() => Err(NotUdp::Short),
+        ETHERTYPE_WSMP => Ok(Datagram::Wsmp(body)),
         _ => Err(NotUdp::OtherProtocol),
     }
+}
+
+/// Radiotap flags field bit: the frame ends with its 4-byte FCS.
+const RADIOTAP_FLAG_FCS: u8 = 0x10;
+
+/// A radiotap header (radiotap.org): its length, and whether its Flags
+/// field says the 802.11 frame carries an FCS at its end.
+fn radiotap(packet: &[u8]) -> Result<(usize, bool), NotUdp> {
+    if packet.first() != Some(&0) {
+        // Version 0 is the only one defined.
+        return Err(NotUdp::OtherProtocol);
+    }
+    let len = usize::from(u16::from_le_bytes(
+        packet
+            .get(2..4)
+            .ok_or(NotUdp::Short)?
+            .try_into()
+            .map_err(|_| NotUdp::Short)?,
+    ));
+    let header = packet.get(..len).ok_or(NotUdp::Short)?;
+    let word = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(header.get(at..at + 4)?.try_into().ok()?))
+    };
+    let present = word(4).ok_or(NotUdp::Short)?;
+    // Bit 31 of each presence word says another follows.
+    let mut at = 8;
+    let mut last = present;
+    while last & 0x8000_0000 != 0 {
+        last = word(at).ok_or(NotUdp::Short)?;
+        at += 4;
+    }
+    // Fields follow in bit order, each aligned to its natural size: TSFT
+    // (bit 0, u64), then Flags (bit 1, u8).
+    if present & 1 != 0 {
+        at = at.div_ceil(8) * 8 + 8;
+    }
+    let fcs = present & 2 != 0 && header.get(at).is_some_and(|f| f & RADIOTAP_FLAG_FCS != 0);
+    Ok((len, fcs))
+}
+
+/// An 802.11 data frame's LLC/SNAP payload: WSMP (802.11p, OCB mode) or IP.
+/// `fcs` drops the 4-byte frame check sequence at the end.
+fn ieee802_11(frame: &[u8], fcs: bool) -> Result<Datagram<'_>, NotUdp> {
+    let frame = if fcs {
+        frame.get(..frame.len().saturating_sub(4)).unwrap_or(&[])
+    } else {
+        frame
+    };
+    let control = frame.get(..2).ok_or(NotUdp::Short)?;
+    let (kind, subtype, flags) = ((control[0] >> 2) & 3, control[0] >> 4, control[1]);
+    const DATA: u8 = 2;
+    // Subtypes with bit 2 set carry no data (Null, QoS Null, CF-Ack/Poll only).
+    if kind != DATA || subtype & 0x4 != 0 {
+        return Err(NotUdp::OtherProtocol);
+    }
+    // Protected frames are encrypted: nothing to read.
+    if flags & 0x40 != 0 {
+        return Err(NotUdp::OtherProtocol);
+    }
+    let qos = subtype & 0x8 != 0;
+    let to_ds_and_from_ds = flags & 0x03 == 0x03;
+    // Frame control, duration, three addresses, sequence control: 24 bytes;
+    // a fourth address between APs; QoS control; HT control with the Order bit.
+    let header_len = 24
+        + if to_ds_and_from_ds { 6 } else { 0 }
+        + if qos { 2 } else { 0 }
+        + if qos && flags & 0x80 != 0 { 4 } else { 0 };
+    let body = frame.get(header_len..).ok_or(NotUdp::Short)?;
+    if qos && body.is_empty() {
+        return Err(NotUdp::Short);
+    }
+    let llc = body.get(..8).ok_or(NotUdp::Short)?;
+    if llc[..6] != LLC_SNAP {
+        return Err(NotUdp::OtherProtocol);
+    }
+    by_ethertype(u16::from_be_bytes([llc[6], llc[7]]), &body[8..])
 }
 
 fn ip(packet: &[u8]) -> Result<Udp<'_>, NotUdp> {

@@ -1,9 +1,10 @@
 //! Captured packets (from pcap or pcapng) turned into records: the UDP
-//! datagram of each, with direction and transport from our packet comment.
+//! datagram (or over-the-air WSM) of each, with direction and transport
+//! from our packet comment.
 
 use crate::error::ReadError;
-use crate::link::{udp_of, NotUdp};
-use crate::record::{Direction, Record, Transport};
+use crate::link::{datagram_of, Datagram, NotUdp};
+use crate::record::{unspecified, Direction, Record, Transport};
 
 /// One packet as a capture file holds it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -14,16 +15,25 @@ pub(crate) struct Packet<'a> {
     pub linktype: u32,
     /// The captured bytes.
     pub data: &'a [u8],
+    /// Length on the wire; more than `data.len()` when the snap length cut it.
+    pub original_len: usize,
     /// The packet comment, if any.
     pub comment: Option<&'a str>,
 }
 
-/// Counts of packets skipped because they hold no readable UDP datagram.
+/// A capture read one packet at a time, each borrowed from the reader's
+/// own buffer until the next call.
+pub(crate) trait PacketSource {
+    /// The next packet; `None` at the end, and after the first error.
+    fn next_packet(&mut self) -> Option<Result<Packet<'_>, ReadError>>;
+}
+
+/// Counts of packets skipped because they hold no readable datagram.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Skipped {
-    /// Not IP or not UDP (ARP, TCP, ICMP, ...).
+    /// Neither UDP nor WSMP (ARP, TCP, ICMP, 802.11 management, ...).
     pub not_udp: usize,
-    /// Cut short by the snap length, or malformed headers.
+    /// Malformed headers.
     pub short: usize,
     /// IP fragments (not reassembled).
     pub fragments: usize,
@@ -50,17 +60,20 @@ fn from_comment(comment: Option<&str>) -> (Option<Direction>, Transport) {
     (direction, transport)
 }
 
-/// Turns an iterator of packets into records, skipping and counting the
-/// packets without a UDP datagram.
-pub(crate) struct PacketRecords<I> {
-    packets: I,
+/// Turns a capture's packets into records, skipping and counting the
+/// packets without a datagram, and reporting (then going on after) the
+/// packets whose datagram the snap length cut.
+pub(crate) struct PacketRecords<S> {
+    packets: S,
+    number: usize,
     skipped: Skipped,
 }
 
-impl<I> PacketRecords<I> {
-    pub(crate) fn new(packets: I) -> PacketRecords<I> {
+impl<S> PacketRecords<S> {
+    pub(crate) fn new(packets: S) -> PacketRecords<S> {
         PacketRecords {
             packets,
+            number: 0,
             skipped: Skipped::default(),
         }
     }
@@ -70,17 +83,26 @@ impl<I> PacketRecords<I> {
     }
 }
 
-impl<'a, I: Iterator<Item = Result<Packet<'a>, ReadError>>> Iterator for PacketRecords<I> {
+impl<S: PacketSource> Iterator for PacketRecords<S> {
     type Item = Result<Record, ReadError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            let packet = match self.packets.next()? {
+            let packet = match self.packets.next_packet()? {
                 Ok(packet) => packet,
                 Err(e) => return Some(Err(e)),
             };
-            match udp_of(packet.linktype, packet.data) {
-                Ok(udp) => {
+            self.number += 1;
+            let cut = packet.data.len() < packet.original_len;
+            let snapped = || {
+                Some(Err(ReadError::Snapped {
+                    packet: self.number,
+                    captured: packet.data.len(),
+                    original: packet.original_len,
+                }))
+            };
+            match datagram_of(packet.linktype, packet.data) {
+                Ok(Datagram::Udp(udp)) => {
                     let (direction, transport) = from_comment(packet.comment);
                     return Some(Ok(Record {
                         time_unix_us: packet.time_unix_us,
@@ -91,6 +113,21 @@ impl<'a, I: Iterator<Item = Result<Packet<'a>, ReadError>>> Iterator for PacketR
                         payload: udp.payload.to_vec(),
                     }));
                 }
+                // A WSM's end is known only from its own header: a cut packet
+                // cannot be trusted to hold the whole of it.
+                Ok(Datagram::Wsmp(_)) if cut => return snapped(),
+                Ok(Datagram::Wsmp(wsm)) => {
+                    let (direction, _) = from_comment(packet.comment);
+                    return Some(Ok(Record {
+                        time_unix_us: packet.time_unix_us,
+                        direction,
+                        transport: Transport::Wsmp,
+                        src: unspecified(),
+                        dst: unspecified(),
+                        payload: wsm.to_vec(),
+                    }));
+                }
+                Err(NotUdp::Short) if cut => return snapped(),
                 Err(NotUdp::OtherProtocol) => self.skipped.not_udp += 1,
                 Err(NotUdp::Short) => self.skipped.short += 1,
                 Err(NotUdp::Fragment) => self.skipped.fragments += 1,

@@ -1,11 +1,14 @@
 //! The pcapng format from any writer: sections in either byte order,
 //! several interfaces with their own link types and time resolutions,
 //! Enhanced, Simple and obsolete Packet Blocks; other blocks are skipped.
+//! One block is in memory at a time.
 
 use crate::error::ReadError;
 use crate::link;
-use crate::packets::{Endian, Packet};
+use crate::packets::{Endian, Packet, PacketSource};
 use crate::pcapng_write::{BLOCK_EPB, BLOCK_IDB, BLOCK_SHB, BYTE_ORDER_MAGIC, OPT_COMMENT};
+use crate::stream::Stream;
+use std::ops::Range;
 
 const BLOCK_PB: u32 = 0x0000_0002;
 const BLOCK_SPB: u32 = 0x0000_0003;
@@ -30,20 +33,31 @@ struct Interface {
     offset_sec: i64,
 }
 
-/// Packets of a pcapng file; ends after the first error.
+/// Where one packet lies in the block buffer.
+struct PacketAt {
+    time_unix_us: Option<i64>,
+    linktype: u32,
+    data: Range<usize>,
+    original_len: usize,
+    comment: Option<Range<usize>>,
+}
+
+/// Packets of a pcapng file, one block in memory at a time; ends after
+/// the first error.
 pub(crate) struct PcapngPackets<'a> {
-    bytes: &'a [u8],
-    pos: usize,
+    stream: Stream<'a>,
+    /// The current block, whole.
+    buf: Vec<u8>,
     endian: Endian,
     interfaces: Vec<Interface>,
     done: bool,
 }
 
 impl<'a> PcapngPackets<'a> {
-    pub(crate) fn new(bytes: &'a [u8]) -> PcapngPackets<'a> {
+    pub(crate) fn new(stream: Stream<'a>) -> PcapngPackets<'a> {
         PcapngPackets {
-            bytes,
-            pos: 0,
+            stream,
+            buf: Vec::new(),
             endian: Endian::Little,
             interfaces: Vec::new(),
             done: false,
@@ -51,28 +65,29 @@ impl<'a> PcapngPackets<'a> {
     }
 
     /// The next packet, skipping non-packet blocks; `None` at a clean end.
-    fn read_one(&mut self) -> Result<Option<Packet<'a>>, ReadError> {
+    fn read_one(&mut self) -> Result<Option<PacketAt>, ReadError> {
         loop {
-            let at = self.pos;
-            let rest = &self.bytes[at.min(self.bytes.len())..];
-            if rest.is_empty() {
+            let at = self.stream.offset();
+            let got = self.stream.take(&mut self.buf, 12)?;
+            if got == 0 {
                 return Ok(None);
             }
-            if rest.len() < 12 {
+            if got < 12 {
                 return Err(ReadError::Truncated {
                     offset: at,
                     what: "pcapng block header",
                     needed: 12,
-                    available: rest.len(),
+                    available: got,
                 });
             }
+            let head = &self.buf;
             let first = at == 0;
-            let kind_le = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]);
+            let kind_le = u32::from_le_bytes([head[0], head[1], head[2], head[3]]);
             if kind_le == BLOCK_SHB {
                 // Each section states its byte order in its own header.
-                self.endian = if rest[8..12] == BYTE_ORDER_MAGIC.to_le_bytes() {
+                self.endian = if head[8..12] == BYTE_ORDER_MAGIC.to_le_bytes() {
                     Endian::Little
-                } else if rest[8..12] == BYTE_ORDER_MAGIC.to_be_bytes() {
+                } else if head[8..12] == BYTE_ORDER_MAGIC.to_be_bytes() {
                     Endian::Big
                 } else {
                     return Err(corrupt(at, "section header with a bad byte-order magic"));
@@ -82,31 +97,31 @@ impl<'a> PcapngPackets<'a> {
                 return Err(corrupt(at, "not a pcapng file (no section header)"));
             }
             let e = self.endian;
-            let kind = e.u32(rest, 0).unwrap_or(0);
-            let total = e.u32(rest, 4).unwrap_or(0) as usize;
+            let kind = e.u32(head, 0).unwrap_or(0);
+            let total = e.u32(head, 4).unwrap_or(0) as usize;
             if total < 12 || !total.is_multiple_of(4) || total > MAX_BLOCK {
                 return Err(corrupt(at, &format!("block length {total}")));
             }
-            if rest.len() < total {
+            let got = 12 + self.stream.append(&mut self.buf, total - 12)?;
+            if got < total {
                 return Err(ReadError::Truncated {
                     offset: at,
                     what: "pcapng block",
                     needed: total,
-                    available: rest.len(),
+                    available: got,
                 });
             }
-            if e.u32(rest, total - 4) != Some(total as u32) {
+            if e.u32(&self.buf, total - 4) != Some(total as u32) {
                 return Err(corrupt(
                     at,
                     "block's trailing length differs from its leading one",
                 ));
             }
-            let body = &rest[8..total - 4];
-            self.pos += total;
+            let body = 8..total - 4;
             match kind {
                 BLOCK_SHB => {}
                 BLOCK_IDB => {
-                    let interface = self.interface(at, body)?;
+                    let interface = self.interface(at, &self.buf[body])?;
                     self.interfaces.push(interface);
                 }
                 BLOCK_EPB => return self.enhanced(at, body).map(Some),
@@ -166,59 +181,67 @@ impl<'a> PcapngPackets<'a> {
             .saturating_add(interface.offset_sec.saturating_mul(1_000_000))
     }
 
-    fn enhanced(&self, at: usize, body: &'a [u8]) -> Result<Packet<'a>, ReadError> {
+    fn enhanced(&self, at: usize, range: Range<usize>) -> Result<PacketAt, ReadError> {
         let e = self.endian;
+        let body = &self.buf[range.clone()];
         let short = || corrupt(at, "short enhanced packet block");
         let interface = self.interface_of(at, e.u32(body, 0).ok_or_else(short)?)?;
         let high = e.u32(body, 4).ok_or_else(short)?;
         let low = e.u32(body, 8).ok_or_else(short)?;
         let captured = e.u32(body, 12).ok_or_else(short)? as usize;
-        let data = body
-            .get(20..20 + captured)
-            .ok_or_else(|| corrupt(at, "captured length exceeds the block"))?;
+        let original = e.u32(body, 16).ok_or_else(short)? as usize;
+        if body.len() < 20 || captured > body.len() - 20 {
+            return Err(corrupt(at, "captured length exceeds the block"));
+        }
         let options_at = 20 + captured.div_ceil(4) * 4;
-        let comment = options(e, body.get(options_at..).unwrap_or(&[]))
+        let comment = options_in(e, body, options_at)
             .find(|(code, _)| *code == OPT_COMMENT)
-            .and_then(|(_, value)| std::str::from_utf8(value).ok());
-        Ok(Packet {
+            .map(|(_, value)| value.start + range.start..value.end + range.start)
+            .filter(|r| std::str::from_utf8(&self.buf[r.clone()]).is_ok());
+        let data = range.start + 20..range.start + 20 + captured;
+        Ok(PacketAt {
             time_unix_us: Some(Self::time(&interface, high, low)),
             linktype: interface.linktype,
             data,
+            original_len: original.max(captured),
             comment,
         })
     }
 
-    fn simple(&self, at: usize, body: &'a [u8]) -> Result<Packet<'a>, ReadError> {
+    fn simple(&self, at: usize, range: Range<usize>) -> Result<PacketAt, ReadError> {
         let interface = self.interface_of(at, 0)?;
-        let original = self
-            .endian
-            .u32(body, 0)
-            .ok_or_else(|| corrupt(at, "short simple packet block"))?;
-        let data = &body[4..];
+        let original =
+            self.endian
+                .u32(&self.buf[range.clone()], 0)
+                .ok_or_else(|| corrupt(at, "short simple packet block"))? as usize;
         // The block pads to 4 bytes; the original length says where data ends.
-        let data = &data[..data.len().min(original as usize)];
-        Ok(Packet {
+        let len = (range.len() - 4).min(original);
+        Ok(PacketAt {
             time_unix_us: None,
             linktype: interface.linktype,
-            data,
+            data: range.start + 4..range.start + 4 + len,
+            original_len: original,
             comment: None,
         })
     }
 
-    fn obsolete(&self, at: usize, body: &'a [u8]) -> Result<Packet<'a>, ReadError> {
+    fn obsolete(&self, at: usize, range: Range<usize>) -> Result<PacketAt, ReadError> {
         let e = self.endian;
+        let body = &self.buf[range.clone()];
         let short = || corrupt(at, "short packet block");
         let interface = self.interface_of(at, u32::from(e.u16(body, 0).ok_or_else(short)?))?;
         let high = e.u32(body, 4).ok_or_else(short)?;
         let low = e.u32(body, 8).ok_or_else(short)?;
         let captured = e.u32(body, 12).ok_or_else(short)? as usize;
-        let data = body
-            .get(20..20 + captured)
-            .ok_or_else(|| corrupt(at, "captured length exceeds the block"))?;
-        Ok(Packet {
+        let original = e.u32(body, 16).ok_or_else(short)? as usize;
+        if body.len() < 20 || captured > body.len() - 20 {
+            return Err(corrupt(at, "captured length exceeds the block"));
+        }
+        Ok(PacketAt {
             time_unix_us: Some(Self::time(&interface, high, low)),
             linktype: interface.linktype,
-            data,
+            data: range.start + 20..range.start + 20 + captured,
+            original_len: original.max(captured),
             comment: None,
         })
     }
@@ -233,28 +256,45 @@ fn corrupt(offset: usize, reason: &str) -> ReadError {
 
 /// The options of a block: (code, value) until opt_endofopt or the end;
 /// a malformed option ends the list rather than failing the packet.
-fn options(e: Endian, mut bytes: &[u8]) -> impl Iterator<Item = (u16, &[u8])> {
+fn options(e: Endian, bytes: &[u8]) -> impl Iterator<Item = (u16, &[u8])> {
+    options_in(e, bytes, 0).map(move |(code, range)| (code, &bytes[range]))
+}
+
+/// Like [`options`], from `start`, with each value as a range of `bytes`.
+fn options_in(
+    e: Endian,
+    bytes: &[u8],
+    start: usize,
+) -> impl Iterator<Item = (u16, Range<usize>)> + '_ {
+    let mut at = start;
     std::iter::from_fn(move || {
-        let code = e.u16(bytes, 0)?;
-        let len = usize::from(e.u16(bytes, 2)?);
+        let code = e.u16(bytes, at)?;
+        let len = usize::from(e.u16(bytes, at + 2)?);
         if code == 0 {
             return None;
         }
-        let value = bytes.get(4..4 + len)?;
-        bytes = bytes.get(4 + len.div_ceil(4) * 4..).unwrap_or(&[]);
+        let value = at + 4..at + 4 + len;
+        bytes.get(value.clone())?;
+        at += 4 + len.div_ceil(4) * 4;
         Some((code, value))
     })
 }
 
-impl<'a> Iterator for PcapngPackets<'a> {
-    type Item = Result<Packet<'a>, ReadError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
+impl PacketSource for PcapngPackets<'_> {
+    fn next_packet(&mut self) -> Option<Result<Packet<'_>, ReadError>> {
         if self.done {
             return None;
         }
         match self.read_one() {
-            Ok(Some(p)) => Some(Ok(p)),
+            Ok(Some(p)) => Some(Ok(Packet {
+                time_unix_us: p.time_unix_us,
+                linktype: p.linktype,
+                data: &self.buf[p.data],
+                original_len: p.original_len,
+                comment: p
+                    .comment
+                    .and_then(|r| std::str::from_utf8(&self.buf[r]).ok()),
+            })),
             Ok(None) => {
                 self.done = true;
                 None
@@ -271,6 +311,26 @@ impl<'a> Iterator for PcapngPackets<'a> {
 mod tests {
     use super::*;
     use crate::synth::ethernet_udp;
+
+    #[derive(Debug, PartialEq)]
+    struct Owned {
+        time_unix_us: Option<i64>,
+        linktype: u32,
+        data: Vec<u8>,
+    }
+
+    fn packets(bytes: &[u8]) -> Vec<Result<Owned, ReadError>> {
+        let mut reader = PcapngPackets::new(Stream::new(bytes));
+        let mut out = Vec::new();
+        while let Some(item) = reader.next_packet() {
+            out.push(item.map(|p| Owned {
+                time_unix_us: p.time_unix_us,
+                linktype: p.linktype,
+                data: p.data.to_vec(),
+            }));
+        }
+        out
+    }
 
     /// A big-endian block.
     fn be_block(kind: u32, body: &[u8]) -> Vec<u8> {
@@ -334,7 +394,7 @@ mod tests {
         file.extend(be_block(BLOCK_SPB, &spb));
         assert!(looks_like(&file));
 
-        let packets: Vec<_> = PcapngPackets::new(&file).map(Result::unwrap).collect();
+        let packets: Vec<Owned> = packets(&file).into_iter().map(Result::unwrap).collect();
         assert_eq!(packets.len(), 3);
         assert_eq!(packets[0].time_unix_us, Some(1_702_563_600_123_456));
         assert_eq!(packets[0].linktype, 1);
@@ -357,7 +417,7 @@ mod tests {
         file.extend_from_slice(&total.to_le_bytes());
         file.extend_from_slice(&epb);
         file.extend_from_slice(&total.to_le_bytes());
-        let items: Vec<_> = PcapngPackets::new(&file).collect();
+        let items = packets(&file);
         assert!(matches!(&items[..], [Err(ReadError::Corrupt { offset, .. })] if *offset == good));
 
         let mut shb = BYTE_ORDER_MAGIC.to_be_bytes().to_vec();
@@ -365,7 +425,7 @@ mod tests {
         shb.extend_from_slice(&(-1i64).to_be_bytes());
         let mut file = be_block(BLOCK_SHB, &shb);
         file.extend(be_idb(147, None));
-        let items: Vec<_> = PcapngPackets::new(&file).collect();
+        let items = packets(&file);
         assert_eq!(items, vec![Err(ReadError::UnsupportedLinkType(147))]);
     }
 }

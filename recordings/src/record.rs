@@ -42,6 +42,9 @@ pub enum Transport {
     Udp,
     /// An MQTT publish payload.
     Mqtt,
+    /// A WAVE Short Message captured over the air (802.11p / OCB) or on
+    /// the radio's own interface: the payload starts at the WSMP header.
+    Wsmp,
 }
 
 impl Transport {
@@ -50,6 +53,7 @@ impl Transport {
         match self {
             Transport::Udp => "udp",
             Transport::Mqtt => "mqtt",
+            Transport::Wsmp => "wsmp",
         }
     }
 
@@ -58,6 +62,7 @@ impl Transport {
         match text {
             "udp" => Some(Transport::Udp),
             "mqtt" => Some(Transport::Mqtt),
+            "wsmp" => Some(Transport::Wsmp),
             _ => None,
         }
     }
@@ -72,7 +77,7 @@ pub struct Record {
     pub time_unix_us: Option<i64>,
     /// Tx or rx when the source says so; foreign captures don't.
     pub direction: Option<Direction>,
-    /// UDP or MQTT.
+    /// UDP, MQTT or over-the-air WSMP.
     pub transport: Transport,
     /// Sender's address.
     pub src: SocketAddr,
@@ -155,7 +160,7 @@ impl Record {
             }
         };
         match self.transport {
-            Transport::Udp => (self.src, self.dst),
+            Transport::Udp | Transport::Wsmp => (self.src, self.dst),
             // The broker is the peer; our own end gets an ephemeral-looking port.
             Transport::Mqtt => match self.direction {
                 Some(Direction::Rx) => (fill(self.src, MQTT_PORT), fill(self.dst, 49152)),

@@ -57,7 +57,7 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
-        for format in [Format::Pcap, Format::Pcapng, Format::JsonLines, Format::HexLines, Format::OdeBsmTx, Format::OdeRxMsg] {
+        for format in [Format::Pcap, Format::Pcapng, Format::JsonLines, Format::OdeJson, Format::HexLines, Format::OdeBsmTx, Format::OdeRxMsg, Format::RawBinary] {
             read_everything(format, &bytes);
         }
         let _ = recordings::detect(Some("x"), &bytes);

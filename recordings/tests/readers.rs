@@ -263,7 +263,11 @@ fn hex_lines_and_unknown_binary() {
         items[1].as_ref().unwrap().time_unix_us,
         Some(1_702_563_600_500_000)
     );
-    assert_eq!(detect(Some("blob.bin"), &[0xff, 0x00, 0x14]), None);
+    assert_eq!(
+        detect(Some("blob.bin"), &[0xff, 0x00, 0x14]),
+        Some(Format::RawBinary)
+    );
+    assert_eq!(detect(Some("empty.bin"), &[]), None);
 }
 
 /// samples/tcpdump-lo.pcap: `tcpdump -i lo -w` while `vrbridge replay`
