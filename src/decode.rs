@@ -130,10 +130,10 @@ fn decode_recording(
     out: &mut impl Write,
     form: Form,
     format: recordings::Format,
-    bytes: &[u8],
+    input: impl std::io::BufRead,
 ) -> anyhow::Result<usize> {
     let mut bad = 0;
-    let mut records = recordings::read(format, bytes);
+    let mut records = recordings::read_from(format, input);
     for (index, item) in records.by_ref().enumerate() {
         match item {
             Ok(record) => {
@@ -176,8 +176,8 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
     }
     let mut bad = 0;
     match input::read_source(args.input.as_deref())? {
-        Source::Recording { format, bytes } => {
-            bad += decode_recording(&mut out, form, format, &bytes)?
+        Source::Recording { format, input } => {
+            bad += decode_recording(&mut out, form, format, input)?
         }
         Source::Plain(Input::Binary(bytes)) => {
             bad += decode_record(&mut out, form, None, &bytes, "input")?

@@ -1,6 +1,8 @@
 //! `vrbridge record`: UDP datagrams received on a socket, written as a
-//! pcapng (or, for a `.jsonl` file, JSON lines). The file is flushed at
-//! least every 100 ms, so a killed recorder leaves a readable file.
+//! pcapng (or, for a `.jsonl` file, JSON lines). No datagram waits in the
+//! buffer longer than 50 ms, and the loop wakes for the flush when it is
+//! due, so a recorder killed with SIGKILL leaves a readable file holding
+//! every datagram received up to 100 ms before the kill.
 
 use crate::replay::parse_udp_url;
 use anyhow::Context;
@@ -8,6 +10,9 @@ use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record, Transport};
 use std::net::UdpSocket;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
+
+/// Longest sleep in the receive loop, µs: bounds how late `--duration` ends.
+const IDLE_WAKE_US: i64 = 50_000;
 
 /// Arguments of `vrbridge record`.
 #[derive(clap::Args)]
@@ -44,6 +49,13 @@ impl Writer {
         }
     }
 
+    fn flush_due_us(&self) -> Option<i64> {
+        match self {
+            Writer::Pcapng(w) => w.flush_due_us(),
+            Writer::Json(w) => w.flush_due_us(),
+        }
+    }
+
     fn finish(self) -> std::io::Result<()> {
         match self {
             Writer::Pcapng(w) => w.finish().map(drop),
@@ -57,8 +69,6 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let listen = parse_udp_url(&args.listen)?;
     let socket = UdpSocket::bind(listen).with_context(|| format!("binding {listen}"))?;
     let local = socket.local_addr()?;
-    // Wake at least every 50 ms so the 100 ms flush bound holds when idle.
-    socket.set_read_timeout(Some(Duration::from_millis(50)))?;
     let file =
         std::fs::File::create(&args.out).with_context(|| format!("creating {}", args.out))?;
     let mut writer = if args.out.ends_with(".jsonl") || args.out.ends_with(".json") {
@@ -72,7 +82,22 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     eprintln!("recording udp://{local} to {}", args.out);
     let mut buffer = vec![0u8; 65_536];
     let mut count = 0usize;
+    let mut timeout = Duration::ZERO;
     while deadline.is_none_or(|d| Instant::now() < d) {
+        // Wake when the buffered records' flush is due, not on a fixed
+        // period: a fixed wake-up adds up to its period to their wait.
+        let wanted = match writer.flush_due_us() {
+            Some(due) => {
+                let left_us = due.saturating_sub(crate::wall_clock::unix_us());
+                // Whole milliseconds, so the timeout changes (a system call) rarely.
+                Duration::from_millis((left_us / 1000).clamp(1, IDLE_WAKE_US / 1000) as u64)
+            }
+            None => Duration::from_micros(IDLE_WAKE_US as u64),
+        };
+        if wanted != timeout {
+            socket.set_read_timeout(Some(wanted))?;
+            timeout = wanted;
+        }
         match socket.recv_from(&mut buffer) {
             Ok((len, peer)) => {
                 let now = crate::wall_clock::unix_us();

@@ -2,11 +2,13 @@
 //! (scaled by `--speed`), each J2735 frame as one datagram, bare or as an
 //! RSU 4.1 Immediate Forward message. The schedule is computed from the
 //! start (recordings::pacing), so late sends never accumulate into drift.
+//! The recording is read one record at a time; a damaged record is
+//! reported, counted, and the replay goes on.
 
 use anyhow::{bail, Context};
 use recordings::ifm::{immediate_forward, IfmSettings};
 use recordings::pacing::{Pacer, Window};
-use recordings::{detect, frames_of, read, Record};
+use recordings::{frames_of, read_from, sniff, Format, ReadError, Record};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -23,7 +25,8 @@ pub enum Framing {
 /// Arguments of `vrbridge replay`.
 #[derive(clap::Args)]
 pub struct ReplayArgs {
-    /// The recording: pcap, pcapng, JSON lines, hex lines, ODE bsmTx*/rxMsg* log.
+    /// The recording: pcap, pcapng, JSON lines, ODE JSON, hex lines, ODE
+    /// bsmTx/rxMsg log, raw binary frames (told by content, not name).
     file: String,
     /// Where to send: udp://HOST:PORT.
     #[arg(long)]
@@ -74,36 +77,59 @@ impl Skips {
 /// recording is 31 years long, and no Unix time of a recording is this small.
 const UNIX_TIME_MIN_S: f64 = 1e9;
 
-/// The frames of `records` to play, in order: inside the window (seconds
-/// after the first timed record, or Unix seconds), of the wanted id.
-fn select(records: &[Record], window: Window, id: Option<[u8; 4]>) -> (Vec<Item>, Skips) {
-    let first = records.iter().find_map(|r| r.time_unix_us);
-    let relative = |t: Option<f64>| -> Option<f64> {
-        t.map(|t| match first {
-            Some(f) if t >= UNIX_TIME_MIN_S => t - f as f64 / 1e6,
-            _ => t,
-        })
-    };
-    let window = Window {
-        start_s: relative(window.start_s),
-        end_s: relative(window.end_s),
-    };
-    let mut items = Vec::new();
-    let mut skips = Skips::default();
-    for record in records {
+/// Picks the frames to play, record by record, in file order: inside the
+/// window (seconds after the first timed record, or Unix seconds), of the
+/// wanted id.
+struct Selector {
+    window: Window,
+    id: Option<[u8; 4]>,
+    first_us: Option<i64>,
+    skips: Skips,
+}
+
+impl Selector {
+    fn new(window: Window, id: Option<[u8; 4]>) -> Selector {
+        Selector {
+            window,
+            id,
+            first_us: None,
+            skips: Skips::default(),
+        }
+    }
+
+    /// The frames of one record to play.
+    fn frames(&mut self, record: &Record) -> Vec<Item> {
+        if self.first_us.is_none() {
+            self.first_us = record.time_unix_us;
+        }
+        let first = self.first_us;
+        let relative = |t: Option<f64>| -> Option<f64> {
+            t.map(|t| match first {
+                Some(f) if t >= UNIX_TIME_MIN_S => t - f as f64 / 1e6,
+                _ => t,
+            })
+        };
+        let window = Window {
+            start_s: relative(self.window.start_s),
+            end_s: relative(self.window.end_s),
+        };
         let offset_s = record
             .time_unix_us
             .zip(first)
             .map(|(t, f)| (t - f) as f64 / 1e6);
+        let mut items = Vec::new();
         for found in frames_of(record) {
             let Ok(found) = found else {
-                skips.undecodable += 1;
+                self.skips.undecodable += 1;
                 continue;
             };
             if !window.contains(offset_s) {
-                skips.outside_window += 1;
-            } else if id.is_some_and(|id| found.frame.value.core_data.id != id) {
-                skips.other_id += 1;
+                self.skips.outside_window += 1;
+            } else if self
+                .id
+                .is_some_and(|id| found.frame.value.core_data.id != id)
+            {
+                self.skips.other_id += 1;
             } else {
                 items.push(Item {
                     time_unix_us: record.time_unix_us,
@@ -111,8 +137,51 @@ fn select(records: &[Record], window: Window, id: Option<[u8; 4]>) -> (Vec<Item>
                 });
             }
         }
+        items
     }
-    (items, skips)
+}
+
+/// The frames of `records` to play, in order, and why the others are not.
+#[cfg(test)]
+fn select(records: &[Record], window: Window, id: Option<[u8; 4]>) -> (Vec<Item>, Skips) {
+    let mut selector = Selector::new(window, id);
+    let items = records.iter().flat_map(|r| selector.frames(r)).collect();
+    (items, selector.skips)
+}
+
+/// How many damaged records are reported one by one; the rest are counted.
+const REPORTED_ERRORS: usize = 10;
+
+/// The recording's damage seen so far: reported (the first few), counted.
+#[derive(Default)]
+struct Damage {
+    count: usize,
+}
+
+impl Damage {
+    fn report(&mut self, file: &str, error: &ReadError) {
+        self.count += 1;
+        if self.count <= REPORTED_ERRORS {
+            let then = if error.is_fatal() {
+                "replaying the records before it"
+            } else {
+                "going on"
+            };
+            eprintln!("warning: {file}: {error}; {then}");
+        } else if self.count == REPORTED_ERRORS + 1 {
+            eprintln!("warning: {file}: more damaged records, only counted from here");
+        }
+    }
+}
+
+/// Opens the recording and tells its format by its content.
+fn open(file: &str) -> anyhow::Result<(Format, Box<dyn std::io::BufRead>)> {
+    let handle = std::fs::File::open(file).with_context(|| format!("reading {file}"))?;
+    let (format, input) = sniff(Some(file), handle).with_context(|| format!("reading {file}"))?;
+    let Some(format) = format else {
+        bail!("{file}: empty, not a recording");
+    };
+    Ok((format, Box::new(input)))
 }
 
 fn parse_id(text: &str) -> anyhow::Result<[u8; 4]> {
@@ -143,25 +212,6 @@ fn datagram(framing: Framing, settings: &IfmSettings, frame: &[u8]) -> Vec<u8> {
 
 /// Runs the subcommand.
 pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
-    let bytes = std::fs::read(&args.file).with_context(|| format!("reading {}", args.file))?;
-    let Some(format) = detect(Some(&args.file), &bytes) else {
-        bail!("{}: not a recording vrbridge knows", args.file);
-    };
-    let mut records = Vec::new();
-    let mut damaged = false;
-    for item in read(format, &bytes) {
-        match item {
-            Ok(r) => records.push(r),
-            Err(e) => {
-                // Play what came before the damage: that is what the file holds.
-                eprintln!(
-                    "warning: {}: {e}; replaying the records before it",
-                    args.file
-                );
-                damaged = true;
-            }
-        }
-    }
     if !(args.speed.is_finite() && args.speed > 0.0) {
         bail!("--speed must be a positive number, got {}", args.speed);
     }
@@ -170,8 +220,8 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         start_s: args.start,
         end_s: args.end,
     };
-    let (items, skips) = select(&records, window, id);
     let to = parse_udp_url(&args.to)?;
+    let (format, input) = open(&args.file)?;
     let bind: SocketAddr = if to.is_ipv4() {
         ([0, 0, 0, 0], 0).into()
     } else {
@@ -181,10 +231,6 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     // Not connected: on a connected socket an ICMP "port unreachable" from a
     // receiver not yet up fails the next send, losing every other frame.
     let settings = IfmSettings::default();
-    let datagrams: Vec<Vec<u8>> = items
-        .iter()
-        .map(|i| datagram(args.framing, &settings, &i.frame))
-        .collect();
 
     // Lateness in microseconds, up to a minute.
     let mut lateness = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 60_000_000, 3)
@@ -192,28 +238,56 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let mut pacer = Pacer::new(args.speed);
     let mut sent = 0usize;
     let mut send_errors = 0usize;
+    let mut damage = Damage::default();
+    let mut first_pass_skips = Skips::default();
     let mut passes = 0u64;
     let start = Instant::now();
+    let mut input = Some(input);
     loop {
-        for (item, bytes) in items.iter().zip(&datagrams) {
-            let due = start + Duration::from_micros(pacer.due_us(item.time_unix_us).max(0) as u64);
-            wait_until(due);
-            match socket.send_to(bytes, to) {
-                Ok(_) => sent += 1,
+        let this_pass = match input.take() {
+            Some(i) => i,
+            None => open(&args.file)?.1,
+        };
+        // One record at a time: the file is never in memory whole. The next
+        // frame is made ready before waiting for its time.
+        let mut selector = Selector::new(window, id);
+        let mut frames_in_pass = 0usize;
+        for item in read_from(format, this_pass) {
+            let record = match item {
+                Ok(record) => record,
                 Err(e) => {
-                    // A failed send (network down, buffer full) must not stop a replay.
-                    send_errors += 1;
-                    if send_errors == 1 {
-                        eprintln!(
-                            "warning: send to {to} failed: {e} (further failures only counted)"
-                        );
+                    if passes == 0 {
+                        damage.report(&args.file, &e);
+                    }
+                    continue;
+                }
+            };
+            for item in selector.frames(&record) {
+                frames_in_pass += 1;
+                let bytes = datagram(args.framing, &settings, &item.frame);
+                let due =
+                    start + Duration::from_micros(pacer.due_us(item.time_unix_us).max(0) as u64);
+                wait_until(due);
+                match socket.send_to(&bytes, to) {
+                    Ok(_) => sent += 1,
+                    Err(e) => {
+                        // A failed send (network down, buffer full) must not stop a replay.
+                        send_errors += 1;
+                        if send_errors == 1 {
+                            eprintln!(
+                                "warning: send to {to} failed: {e} (further failures only counted)"
+                            );
+                        }
                     }
                 }
+                let late = Instant::now().saturating_duration_since(due).as_micros() as u64;
+                lateness.saturating_record(late.max(1));
             }
-            let late = Instant::now().saturating_duration_since(due).as_micros() as u64;
-            lateness.saturating_record(late.max(1));
         }
-        if !args.repeat || items.is_empty() {
+        if passes == 0 {
+            first_pass_skips = selector.skips;
+        }
+        if !args.repeat || frames_in_pass == 0 {
             break;
         }
         // A looping replay runs until stopped: show that it is alive.
@@ -223,6 +297,10 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             lateness.value_at_quantile(0.99)
         );
         pacer.next_pass();
+    }
+    let skips = first_pass_skips;
+    if damage.count > 0 {
+        eprintln!("{}: {} damaged record(s)", args.file, damage.count);
     }
     eprintln!(
         "sent {sent} frame(s) to {to} in {:.3} s; skipped {} ({} outside the window, {} other id, \
@@ -236,7 +314,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         lateness.value_at_quantile(0.99),
         lateness.max(),
     );
-    Ok(if damaged || send_errors > 0 {
+    Ok(if damage.count > 0 || send_errors > 0 {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS

@@ -53,6 +53,7 @@ impl<W: Write> JsonLinesWriter<W> {
         let mut line = line_of(record);
         line.push('\n');
         self.out.write_all(line.as_bytes())?;
+        self.flush.buffered(now_unix_us);
         self.tick(now_unix_us)
     }
 
@@ -62,6 +63,12 @@ impl<W: Write> JsonLinesWriter<W> {
             self.out.flush()?;
         }
         Ok(())
+    }
+
+    /// When [`tick`](Self::tick) must next be called for the policy's
+    /// bound to hold (µs, the callers' clock); `None` when nothing waits.
+    pub fn flush_due_us(&self) -> Option<i64> {
+        self.flush.due_at()
     }
 
     /// Flushes everything and returns the inner writer.

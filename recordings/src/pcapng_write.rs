@@ -129,6 +129,7 @@ impl<W: Write> PcapngWriter<W> {
     /// to decide when to flush (see [`FlushPolicy`]).
     pub fn write(&mut self, record: &Record, now_unix_us: i64) -> io::Result<()> {
         self.out.write_all(&packet_block(record))?;
+        self.flush.buffered(now_unix_us);
         self.tick(now_unix_us)
     }
 
@@ -139,6 +140,12 @@ impl<W: Write> PcapngWriter<W> {
             self.out.flush()?;
         }
         Ok(())
+    }
+
+    /// When [`tick`](Self::tick) must next be called for the policy's
+    /// bound to hold (µs, the callers' clock); `None` when nothing waits.
+    pub fn flush_due_us(&self) -> Option<i64> {
+        self.flush.due_at()
     }
 
     /// Flushes everything and returns the inner writer.
