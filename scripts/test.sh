@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 # Debian packages the tests use (none yet beyond the toolchain; later issues
 # add their peers here: mosquitto, sumo, tshark, can-utils, gpsd).
-DEBIAN_PACKAGES=(tshark tcpdump sumo mosquitto openssl can-utils gpsd gpsd-clients fonts-dejavu-core)
+DEBIAN_PACKAGES=(tshark tcpdump sumo mosquitto openssl can-utils gpsd gpsd-clients fonts-dejavu-core time)
 missing=()
 for pkg in "${DEBIAN_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
