@@ -2,7 +2,7 @@
 //! (text lines or binary frames back to back), or `-` for stdin; for
 //! `decode` also a recording (pcap, pcapng, JSON lines, ODE log or JSON).
 //! Files and stdin are streamed: a line or a block at a time, whatever
-//! their size.
+//! their size; gzip-compressed input is decompressed on the way.
 
 use anyhow::Context;
 use std::io::{BufRead, BufReader, Cursor, Read};
@@ -115,7 +115,8 @@ fn open(arg: Option<&str>) -> anyhow::Result<Option<Opened>> {
 
 /// The first bytes of `input` (enough to tell its format), and the whole
 /// input again, those bytes included.
-fn prefix_of(mut input: Box<dyn Read>, what: &str) -> anyhow::Result<(Vec<u8>, Reader)> {
+fn prefix_of(input: Box<dyn Read>, what: &str) -> anyhow::Result<(Vec<u8>, Reader)> {
+    let mut input = recordings::gunzipped(input).with_context(|| format!("reading {what}"))?;
     let mut prefix = Vec::with_capacity(recordings::DETECT_PREFIX);
     (&mut input)
         .take(recordings::DETECT_PREFIX as u64)

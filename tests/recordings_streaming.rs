@@ -413,3 +413,27 @@ fn random_bytes_are_counted_as_skipped_in_bounded_memory() {
         "decoding {BIG_FILE_BYTES} random bytes took {kb} kB, the small sample {baseline} kB"
     );
 }
+
+#[test]
+fn gzip_compressed_recordings_are_read_as_their_content() {
+    let dir = scratch("gzip");
+    for name in [
+        "bench-sample.pcapng",
+        "bench-sample.jsonl",
+        "bsmTx-sample.bin",
+    ] {
+        let copy = dir.join(name);
+        std::fs::copy(sample(name), &copy).unwrap();
+        let status = Command::new("gzip")
+            .arg("-k")
+            .arg(&copy)
+            .status()
+            .expect("gzip runs");
+        assert!(status.success());
+        let gz = format!("{}.gz", copy.display());
+        let want = vrbridge(&["decode", "--csv", sample(name).to_str().unwrap()]);
+        let out = vrbridge(&["decode", "--csv", &gz]);
+        assert!(out.status.success(), "{name}: {}", text(&out.stderr));
+        assert_eq!(text(&out.stdout), text(&want.stdout), "{name}");
+    }
+}

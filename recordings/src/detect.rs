@@ -87,13 +87,31 @@ pub fn detect(file_name: Option<&str>, prefix: &[u8]) -> Option<Format> {
     Some(Format::RawBinary)
 }
 
-/// Reads up to [`DETECT_PREFIX`] bytes of `input` and detects its format;
-/// returns the format and the whole input again, prefix included, for
-/// [`read_from`].
+/// gzip's magic.
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
+/// `input`, decompressed when it is gzip (told by its magic): the ODE ships
+/// its logs gzip-compressed, and any recording may be. Streams too.
+pub fn gunzipped<'a>(input: impl Read + 'a) -> std::io::Result<Box<dyn BufRead + 'a>> {
+    let mut input = std::io::BufReader::with_capacity(64 * 1024, input);
+    if input.fill_buf()?.starts_with(&GZIP_MAGIC) {
+        let decoder = flate2::bufread::MultiGzDecoder::new(input);
+        return Ok(Box::new(std::io::BufReader::with_capacity(
+            64 * 1024,
+            decoder,
+        )));
+    }
+    Ok(Box::new(input))
+}
+
+/// Reads up to [`DETECT_PREFIX`] bytes of `input` (gzip undone, see
+/// [`gunzipped`]) and detects its format; returns the format and the whole
+/// input again, prefix included, for [`read_from`].
 pub fn sniff<'a, R: Read + 'a>(
     file_name: Option<&str>,
-    mut input: R,
+    input: R,
 ) -> std::io::Result<(Option<Format>, impl BufRead + 'a)> {
+    let mut input = gunzipped(input)?;
     let mut prefix = Vec::with_capacity(DETECT_PREFIX);
     (&mut input)
         .take(DETECT_PREFIX as u64)

@@ -37,7 +37,7 @@ mod record;
 mod stream;
 mod synth;
 
-pub use detect::{detect, read, read_from, sniff, Format, Records, DETECT_PREFIX};
+pub use detect::{detect, gunzipped, read, read_from, sniff, Format, Records, DETECT_PREFIX};
 pub use error::ReadError;
 pub use flush::FlushPolicy;
 pub use json_lines::JsonLinesWriter;
