@@ -399,4 +399,49 @@ mod tests {
         tcp[14 + 9] = 6;
         assert_eq!(udp_of(LINKTYPE_ETHERNET, &tcp), Err(NotUdp::OtherProtocol));
     }
+
+    /// Radiotap with a second presence word, TSFT and Flags (FCS at end),
+    /// then 802.11 QoS data with LLC/SNAP and a WSM, then the FCS.
+    fn radiotap_wsm() -> Vec<u8> {
+        let mut packet = vec![0, 0, 0, 0];
+        packet.extend_from_slice(&(0x8000_0003u32).to_le_bytes());
+        packet.extend_from_slice(&0u32.to_le_bytes());
+        packet.extend_from_slice(&7u64.to_le_bytes()); // TSFT at 12 -> aligned to 16
+        packet.splice(12..12, [0u8; 4]);
+        packet.push(RADIOTAP_FLAG_FCS);
+        let len = packet.len() as u16;
+        packet[2..4].copy_from_slice(&len.to_le_bytes());
+        packet.extend_from_slice(&[0x88, 0x00, 0, 0]);
+        packet.extend_from_slice(&[0xff; 18]);
+        packet.extend_from_slice(&[0, 0, 7, 0]);
+        packet.extend_from_slice(&LLC_SNAP);
+        packet.extend_from_slice(&ETHERTYPE_WSMP.to_be_bytes());
+        packet.extend_from_slice(&[3, 0, 0x20, 2, 0xab, 0xcd]);
+        packet.extend_from_slice(&[1, 2, 3, 4]); // FCS
+        packet
+    }
+
+    #[test]
+    fn radiotap_802_11_qos_llc_snap_wsmp() {
+        let packet = radiotap_wsm();
+        assert_eq!(
+            datagram_of(LINKTYPE_IEEE802_11_RADIOTAP, &packet),
+            Ok(Datagram::Wsmp(&[3, 0, 0x20, 2, 0xab, 0xcd][..]))
+        );
+        // Cut anywhere in the headers (a cut WSM itself is known only from
+        // the capture's lengths, which the packet reader checks).
+        for len in 0..packet.len() - 5 {
+            assert!(
+                datagram_of(LINKTYPE_IEEE802_11_RADIOTAP, &packet[..len]).is_err(),
+                "len {len}"
+            );
+        }
+        // A beacon (management frame) is other traffic.
+        let mut beacon = packet.clone();
+        beacon[25] = 0x80;
+        assert_eq!(
+            datagram_of(LINKTYPE_IEEE802_11_RADIOTAP, &beacon),
+            Err(NotUdp::OtherProtocol)
+        );
+    }
 }
