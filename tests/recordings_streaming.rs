@@ -73,6 +73,15 @@ fn decode_reports_a_bad_json_line_by_number_and_goes_on() {
     let rows: Vec<&str> = stdout.lines().collect();
     assert_eq!(rows.len(), 1 + 6, "{stdout}");
     assert!(rows[6].starts_with("1702563600.701234,"), "{stdout}");
+
+    // A bad first line does not hide what the file is.
+    let good = std::fs::read_to_string(sample("bench-sample.jsonl")).unwrap();
+    let first_bad = dir.join("first-bad.jsonl");
+    std::fs::write(&first_bad, format!("garbage\n{good}")).unwrap();
+    let out = vrbridge(&["decode", "--csv", first_bad.to_str().unwrap()]);
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("line 1: not a record"), "{stderr}");
+    assert_eq!(text(&out.stdout).lines().count(), 1 + 8, "{stderr}");
 }
 
 #[test]

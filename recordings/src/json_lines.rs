@@ -129,14 +129,15 @@ fn parse_line(number: usize, text: &str) -> Result<Record, ReadError> {
     })
 }
 
-/// Whether `bytes` look like our JSON lines: the first line that is not
-/// blank is an object with a `hex` key.
+/// Whether `bytes` look like our JSON lines: one of the first lines that
+/// are not blank is an object with a `hex` key (the first may be the bad one).
 pub(crate) fn looks_like(bytes: &[u8]) -> bool {
-    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
+    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(16 * 1024)]);
     text.lines()
         .map(str::trim)
-        .find(|l| !l.is_empty())
-        .is_some_and(|l| l.starts_with('{') && l.contains("\"hex\""))
+        .filter(|l| !l.is_empty())
+        .take(16)
+        .any(|l| l.starts_with('{') && l.contains("\"hex\""))
 }
 
 /// Reads JSON lines; blank lines are skipped; a bad line is reported and

@@ -1,8 +1,8 @@
 //! Recording and replay of J2735 streams.
 //!
-//! Everything here is a pure core: bytes in, values out, time as an
-//! argument. The CLI shells (`vrbridge decode|replay|record`) own the files,
-//! sockets and clocks.
+//! Everything here is a pure core: bytes (or a reader the shell opened) in,
+//! values out, time as an argument. The CLI shells (`vrbridge
+//! decode|replay|record`) own the files, sockets and clocks.
 //!
 //! - [`Record`]: one captured datagram with its time, direction, transport
 //!   and addresses.
