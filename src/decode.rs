@@ -371,16 +371,16 @@ fn decode_record(
     Ok(())
 }
 
-/// Decodes every record of an in-memory recording. A damaged file gives
-/// its good records, then the error counts as one bad.
+/// Decodes every record of a recording, streamed. A bad record is reported
+/// and counted, and reading goes on where the format allows.
 fn decode_recording(
     out: &mut impl Write,
     opts: Options,
     format: recordings::Format,
-    bytes: &[u8],
+    input: impl io::BufRead,
     tally: &mut Tally,
 ) -> io::Result<()> {
-    let mut records = recordings::read(format, bytes);
+    let mut records = recordings::read_from(format, input);
     for (index, item) in records.by_ref().enumerate() {
         match item {
             Ok(record) => {
@@ -476,13 +476,11 @@ fn decode_input(
     );
     let hint = name.and_then(LogKind::from_file_name);
     let is_ode = !capture && (hint.is_some() || ode::sniff(&prefix));
-    let mut reader = BufReader::with_capacity(READ_BUFFER, io::Cursor::new(prefix).chain(source));
+    let reader = BufReader::with_capacity(READ_BUFFER, io::Cursor::new(prefix).chain(source));
     if is_ode {
         return Ok(decode_ode(out, opts, reader, hint, tally)?);
     }
-    let mut bytes = Vec::new();
-    reader.read_to_end(&mut bytes)?;
-    decode_source(out, opts, input::classify(name, bytes), tally)
+    decode_source(out, opts, input::source_of(name, Box::new(reader))?, tally)
 }
 
 fn decode_source(
@@ -492,7 +490,7 @@ fn decode_source(
     tally: &mut Tally,
 ) -> anyhow::Result<()> {
     match source {
-        Source::Recording { format, bytes } => decode_recording(out, opts, format, &bytes, tally)?,
+        Source::Recording { format, input } => decode_recording(out, opts, format, input, tally)?,
         Source::Plain(Input::Binary(bytes)) => {
             decode_record(out, opts, None, &bytes, "input", None, tally)?
         }

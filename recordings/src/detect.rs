@@ -1,14 +1,19 @@
-//! Which format a recording is in, and one reader over all of them.
+//! Which format a recording is in, told by its content, and one reader
+//! over all of them.
 
 use crate::error::ReadError;
 use crate::hex_lines;
 use crate::json_lines;
 use crate::line_reader::LineReader;
-use crate::ode::{OdeKind, OdeReader};
+use crate::ode::{self, LogKind};
+use crate::ode_json;
 use crate::packets::{PacketRecords, Skipped};
 use crate::pcap_read::{self, PcapPackets};
 use crate::pcapng_read::{self, PcapngPackets};
+use crate::raw_frames::RawFrames;
 use crate::record::Record;
+use crate::stream::Stream;
+use std::io::{BufRead, Read};
 
 /// A recording format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,12 +24,19 @@ pub enum Format {
     Pcapng,
     /// Our JSON lines.
     JsonLines,
+    /// The USDOT ODE's JSON output: decoded BSMs, or the raw envelope with
+    /// the frame's hex under `payload.data.bytes`.
+    OdeJson,
     /// Hex per line, optionally after a Unix time in seconds.
     HexLines,
-    /// USDOT ODE `bsmTx*` binary log.
+    /// USDOT ODE binary log of BSMs (`bsmTx*`, `bsmLogDuringEvent*`), any
+    /// layout since 2017.
     OdeBsmTx,
-    /// USDOT ODE `rxMsg*` binary log.
+    /// USDOT ODE binary log of received messages (`rxMsg*`), any layout.
     OdeRxMsg,
+    /// Binary J2735 frames back to back, bare or in 1609.2 / WSMP
+    /// envelopes: what is left when nothing else fits.
+    RawBinary,
 }
 
 impl Format {
@@ -35,42 +47,97 @@ impl Format {
     }
 }
 
+/// How many bytes of a file [`detect`] wants to see.
+pub const DETECT_PREFIX: usize = 64 * 1024;
+
 fn is_text(bytes: &[u8]) -> bool {
     bytes
         .iter()
         .all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace())
 }
 
-/// The format of `bytes`: capture magic first (files are often renamed),
-/// then the ODE file-name prefix, then the text forms. `None` when nothing
-/// fits (binary without a known magic or name).
-pub fn detect(file_name: Option<&str>, bytes: &[u8]) -> Option<Format> {
-    if pcapng_read::looks_like(bytes) {
+/// The format of a file from its first bytes (up to [`DETECT_PREFIX`]):
+/// capture magic, then the JSON forms, then an ODE binary log's record
+/// layout, then hex text; binary that fits none of these is
+/// [`Format::RawBinary`]. The content decides, never the name: files are
+/// renamed, and an ODE JSON export keeps its log's name. `file_name` only
+/// picks between the ODE log kinds when the bytes fit both layouts.
+/// `None` for an empty input.
+pub fn detect(file_name: Option<&str>, prefix: &[u8]) -> Option<Format> {
+    if prefix.is_empty() {
+        return None;
+    }
+    if pcapng_read::looks_like(prefix) {
         return Some(Format::Pcapng);
     }
-    if pcap_read::looks_like(bytes) {
+    if pcap_read::looks_like(prefix) {
         return Some(Format::Pcap);
     }
-    let base = file_name
-        .map(|name| name.rsplit(['/', '\\']).next().unwrap_or(name))
-        .unwrap_or("");
-    if base.starts_with("bsmTx") || base.starts_with("bsmLogDuringEvent") {
-        return Some(Format::OdeBsmTx);
+    if ode_json::looks_like(prefix) {
+        return Some(Format::OdeJson);
     }
-    if base.starts_with("rxMsg") {
-        return Some(Format::OdeRxMsg);
-    }
-    if json_lines::looks_like(bytes) {
+    if json_lines::looks_like(prefix) {
         return Some(Format::JsonLines);
     }
-    if is_text(bytes) {
+    if let Some(kind) = ode_sniff(file_name, prefix) {
+        return Some(kind);
+    }
+    if is_text(prefix) {
         return Some(Format::HexLines);
     }
-    None
+    Some(Format::RawBinary)
 }
 
-/// Records of a recording in any [`Format`], in file order. After the
-/// first error it ends: everything before the damage, then why.
+/// gzip's magic.
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
+/// `input`, decompressed when it is gzip (told by its magic): the ODE ships
+/// its logs gzip-compressed, and any recording may be. Streams too.
+pub fn gunzipped<'a>(input: impl Read + 'a) -> std::io::Result<Box<dyn BufRead + 'a>> {
+    let mut input = std::io::BufReader::with_capacity(64 * 1024, input);
+    if input.fill_buf()?.starts_with(&GZIP_MAGIC) {
+        let decoder = flate2::bufread::MultiGzDecoder::new(input);
+        return Ok(Box::new(std::io::BufReader::with_capacity(
+            64 * 1024,
+            decoder,
+        )));
+    }
+    Ok(Box::new(input))
+}
+
+/// Reads up to [`DETECT_PREFIX`] bytes of `input` (gzip undone, see
+/// [`gunzipped`]) and detects its format; returns the format and the whole
+/// input again, prefix included, for [`read_from`].
+pub fn sniff<'a, R: Read + 'a>(
+    file_name: Option<&str>,
+    input: R,
+) -> std::io::Result<(Option<Format>, impl BufRead + 'a)> {
+    let mut input = gunzipped(input)?;
+    let mut prefix = Vec::with_capacity(DETECT_PREFIX);
+    (&mut input)
+        .take(DETECT_PREFIX as u64)
+        .read_to_end(&mut prefix)?;
+    let format = detect(file_name, &prefix);
+    let whole = std::io::Cursor::new(prefix).chain(input);
+    Ok((format, std::io::BufReader::with_capacity(64 * 1024, whole)))
+}
+
+/// An ODE binary log ([`ode::sniff`] reads its layout from the content);
+/// the file name only tells an `rxMsg` log from a BSM log, which share the
+/// 2018 layout.
+fn ode_sniff(file_name: Option<&str>, prefix: &[u8]) -> Option<Format> {
+    if !ode::sniff(prefix) {
+        return None;
+    }
+    Some(match file_name.and_then(LogKind::from_file_name) {
+        Some(LogKind::RxMsg) => Format::OdeRxMsg,
+        _ => Format::OdeBsmTx,
+    })
+}
+
+/// Records of a recording in any [`Format`], in file order. Damage to the
+/// file's structure ends it (everything before the damage, then why); a bad
+/// line or packet is reported and the reading goes on.
 pub struct Records<'a> {
     inner: Inner<'a>,
 }
@@ -79,14 +146,14 @@ enum Inner<'a> {
     Pcap(PacketRecords<PcapPackets<'a>>),
     Pcapng(PacketRecords<PcapngPackets<'a>>),
     Lines(LineReader<'a>),
-    Ode(OdeReader<'a>),
-    /// Text that is not UTF-8: one error.
-    Failed(Option<ReadError>),
+    OdeJson(ode_json::OdeJsonReader<'a>),
+    Raw(RawFrames<'a>),
+    Ode(ode::LogRecords<'a>),
 }
 
 impl Records<'_> {
-    /// Packets of a capture skipped because they hold no UDP datagram
-    /// (zero for the other formats).
+    /// Packets of a capture skipped because they hold no UDP datagram or
+    /// WSM (zero for the other formats).
     pub fn skipped(&self) -> Skipped {
         match &self.inner {
             Inner::Pcap(r) => r.skipped(),
@@ -98,20 +165,28 @@ impl Records<'_> {
 
 /// Reads `bytes` as `format`.
 pub fn read(format: Format, bytes: &[u8]) -> Records<'_> {
-    let text = || std::str::from_utf8(bytes);
+    read_from(format, bytes)
+}
+
+/// Reads `input` as `format`, one block or line at a time: memory stays
+/// bounded by the largest record, whatever the file's size.
+pub fn read_from<'a>(format: Format, input: impl BufRead + 'a) -> Records<'a> {
     let inner = match format {
-        Format::Pcap => Inner::Pcap(PacketRecords::new(PcapPackets::new(bytes))),
-        Format::Pcapng => Inner::Pcapng(PacketRecords::new(PcapngPackets::new(bytes))),
-        Format::OdeBsmTx => Inner::Ode(OdeReader::new(OdeKind::BsmTx, bytes)),
-        Format::OdeRxMsg => Inner::Ode(OdeReader::new(OdeKind::RxMsg, bytes)),
-        Format::JsonLines | Format::HexLines => match text() {
-            Ok(t) if format == Format::JsonLines => Inner::Lines(json_lines::reader(t)),
-            Ok(t) => Inner::Lines(hex_lines::reader(t)),
-            Err(e) => Inner::Failed(Some(ReadError::Corrupt {
-                offset: e.valid_up_to(),
-                reason: "text recording is not UTF-8".into(),
-            })),
-        },
+        Format::OdeBsmTx => Inner::Ode(ode::records(input, Some(LogKind::Bsm))),
+        Format::OdeRxMsg => Inner::Ode(ode::records(input, Some(LogKind::RxMsg))),
+        _ => {
+            let stream = Stream::new(input);
+            match format {
+                Format::Pcap => Inner::Pcap(PacketRecords::new(PcapPackets::new(stream))),
+                Format::Pcapng => Inner::Pcapng(PacketRecords::new(PcapngPackets::new(stream))),
+                Format::JsonLines => Inner::Lines(json_lines::reader(stream)),
+                Format::HexLines => Inner::Lines(hex_lines::reader(stream)),
+                Format::OdeJson => Inner::OdeJson(ode_json::OdeJsonReader::new(stream)),
+                Format::RawBinary | Format::OdeBsmTx | Format::OdeRxMsg => {
+                    Inner::Raw(RawFrames::new(stream))
+                }
+            }
+        }
     };
     Records { inner }
 }
@@ -124,8 +199,9 @@ impl Iterator for Records<'_> {
             Inner::Pcap(r) => r.next(),
             Inner::Pcapng(r) => r.next(),
             Inner::Lines(r) => r.next(),
+            Inner::OdeJson(r) => r.next(),
+            Inner::Raw(r) => r.next(),
             Inner::Ode(r) => r.next(),
-            Inner::Failed(e) => e.take().map(Err),
         }
     }
 }

@@ -1,18 +1,19 @@
 //! Recording and replay of J2735 streams.
 //!
-//! Everything here is a pure core: bytes in, values out, time as an
-//! argument. The CLI shells (`vrbridge decode|replay|record`) own the files,
-//! sockets and clocks.
+//! Everything here is a pure core: bytes (or a reader the shell opened) in,
+//! values out, time as an argument. The CLI shells (`vrbridge
+//! decode|replay|record`) own the files, sockets and clocks.
 //!
 //! - [`Record`]: one captured datagram with its time, direction, transport
 //!   and addresses.
 //! - Writers: [`PcapngWriter`] (Ethernet/IPv4/UDP packets synthesised around
 //!   each datagram) and [`JsonLinesWriter`].
-//! - Readers: [`read`] over pcap, pcapng, our JSON lines, hex-per-line text
-//!   and the USDOT ODE `bsmTx` / `rxMsg` binary logs; [`detect`] picks the
-//!   format from magic bytes and the file name. [`ode`] streams ODE logs
-//!   (every layout since 2017, gzip or not) with their own time, position
-//!   and security result code.
+//! - Readers: [`read_from`] (streaming, bounded memory) and [`read`] over
+//!   pcap, pcapng, our JSON lines, the USDOT ODE's JSON, hex-per-line text,
+//!   the ODE `bsmTx` / `rxMsg` binary logs and raw binary frames;
+//!   [`detect`] / [`sniff`] tell the format from the content. [`ode`]
+//!   streams ODE logs (every layout since 2017, gzip or not) with their own
+//!   time, position and security result code.
 //! - [`frames_of`]: the J2735 frames inside a record.
 //! - [`pacing`]: replay scheduling; [`ifm`]: RSU 4.1 Immediate Forward text.
 
@@ -29,6 +30,7 @@ mod link;
 pub mod ode;
 mod ode_detect;
 mod ode_error;
+mod ode_json;
 mod ode_layout;
 mod ode_meta;
 mod ode_security;
@@ -40,10 +42,12 @@ mod packets;
 mod pcap_read;
 mod pcapng_read;
 mod pcapng_write;
+mod raw_frames;
 mod record;
+mod stream;
 mod synth;
 
-pub use detect::{detect, read, Format, Records};
+pub use detect::{detect, gunzipped, read, read_from, sniff, Format, Records, DETECT_PREFIX};
 pub use error::ReadError;
 pub use flush::FlushPolicy;
 pub use json_lines::JsonLinesWriter;

@@ -258,34 +258,6 @@ pub fn records<'a, R: BufRead + 'a>(reader: R, hint: Option<LogKind>) -> LogReco
     LogRecords(LogReader::new(reader, hint))
 }
 
-/// Which ODE log the file name says, for [`read`](crate::read).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum OdeKind {
-    BsmTx,
-    RxMsg,
-}
-
-/// An in-memory ODE log as [`Record`]s.
-pub(crate) struct OdeReader<'a>(LogRecords<'a>);
-
-impl<'a> OdeReader<'a> {
-    pub(crate) fn new(kind: OdeKind, bytes: &'a [u8]) -> OdeReader<'a> {
-        let hint = match kind {
-            OdeKind::BsmTx => LogKind::Bsm,
-            OdeKind::RxMsg => LogKind::RxMsg,
-        };
-        OdeReader(records(bytes, Some(hint)))
-    }
-}
-
-impl Iterator for OdeReader<'_> {
-    type Item = Result<Record, ReadError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        self.0.next()
-    }
-}
-
 /// The logger's position written by [`bsm_tx_record`] and
 /// [`rx_msg_record`]: every field "unavailable".
 const UNAVAILABLE: RawLocation = RawLocation {
