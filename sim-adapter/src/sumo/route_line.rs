@@ -1,13 +1,30 @@
 //! A route as a polyline: route distance ↔ x/y. Pure geometry, used to place
-//! the real car given by route distance and to find where a vehicle first
-//! seen mid-route is along it.
+//! the real car given by route distance or x/y and to find where a vehicle
+//! first seen mid-route is along it.
 
 /// Polyline with cumulative distances.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouteLine {
     points: Vec<(f64, f64)>,
     cumulative_m: Vec<f64>,
+    /// Lateral room of the road, by route distance (ascending starts).
+    spans: Vec<LaneSpan>,
 }
+
+/// How far left and right of the line a point still lies inside one of the
+/// road's lanes, from `start_m` along the route on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneSpan {
+    /// Route distance where this span begins, metres.
+    pub start_m: f64,
+    /// Room to the right of the line, metres (≤ 0).
+    pub right_m: f64,
+    /// Room to the left of the line, metres (≥ 0).
+    pub left_m: f64,
+}
+
+/// Lateral room where no span is known: inside any lane at least 2 m wide.
+pub const DEFAULT_HALF_ROOM_M: f64 = 1.0;
 
 /// A point on the route.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,7 +59,61 @@ impl RouteLine {
         Some(RouteLine {
             points: pts,
             cumulative_m,
+            spans: Vec::new(),
         })
+    }
+
+    /// A line through consecutive sections (a route's lanes, edge by edge),
+    /// and the route distance where each section begins.
+    pub fn from_sections(sections: &[Vec<(f64, f64)>]) -> Option<(RouteLine, Vec<f64>)> {
+        let mut starts = Vec::with_capacity(sections.len());
+        let mut points = Vec::new();
+        let mut run_m = 0.0;
+        let mut prev: Option<(f64, f64)> = None;
+        for section in sections {
+            let mut first = true;
+            for &p in section
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+            {
+                if let Some(q) = prev {
+                    run_m += hypot(q, p);
+                }
+                if first {
+                    starts.push(run_m);
+                    first = false;
+                }
+                prev = Some(p);
+                points.push(p);
+            }
+            if first {
+                // An empty section starts where the line stands.
+                starts.push(run_m);
+            }
+        }
+        RouteLine::new(points).map(|l| (l, starts))
+    }
+
+    /// The same line with the road's lateral room along it (spans sorted by
+    /// their start here).
+    pub fn with_spans(mut self, mut spans: Vec<LaneSpan>) -> RouteLine {
+        spans.retain(|s| s.start_m.is_finite() && s.right_m <= 0.0 && s.left_m >= 0.0);
+        spans.sort_by(|a, b| a.start_m.total_cmp(&b.start_m));
+        self.spans = spans;
+        self
+    }
+
+    /// `left_m` (signed, left positive) limited to the road's lateral room
+    /// at `distance_m`: a point kept inside a lane.
+    pub fn clamp_lateral(&self, distance_m: f64, left_m: f64) -> f64 {
+        let span = match self.spans.partition_point(|s| s.start_m <= distance_m) {
+            0 => self.spans.first(),
+            n => self.spans.get(n - 1),
+        };
+        let (right, left) = span.map_or((-DEFAULT_HALF_ROOM_M, DEFAULT_HALF_ROOM_M), |s| {
+            (s.right_m, s.left_m)
+        });
+        left_m.clamp(right, left)
     }
 
     /// Total length, metres.
@@ -74,7 +145,15 @@ impl RouteLine {
     /// The distance along the line of the point nearest to `(x_m, y_m)`,
     /// and how far from the line that point is, metres.
     pub fn project(&self, x_m: f64, y_m: f64) -> (f64, f64) {
-        let mut best = (0.0, f64::INFINITY);
+        let (along, left) = self.locate(x_m, y_m);
+        (along, left.abs())
+    }
+
+    /// The distance along the line of the point nearest to `(x_m, y_m)`,
+    /// and the signed distance from the line there, left of the direction
+    /// of travel positive, metres.
+    pub fn locate(&self, x_m: f64, y_m: f64) -> (f64, f64) {
+        let mut best = (0.0, f64::INFINITY, 0.0);
         for (i, w) in self.points.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
             let (dx, dy) = (b.0 - a.0, b.1 - a.1);
@@ -83,10 +162,30 @@ impl RouteLine {
             let p = (a.0 + f * dx, a.1 + f * dy);
             let off = hypot(p, (x_m, y_m));
             if off < best.1 {
-                best = (self.cumulative_m[i] + f * len2.sqrt(), off);
+                // Left of travel: the cross product of direction and offset.
+                let side = dx * (y_m - p.1) - dy * (x_m - p.0);
+                best = (
+                    self.cumulative_m[i] + f * len2.sqrt(),
+                    off,
+                    if side < 0.0 { -off } else { off },
+                );
             }
         }
-        best
+        (best.0, best.2)
+    }
+
+    /// The point `distance_m` along the line (clamped to its ends), moved
+    /// `left_m` to the left of the direction of travel (right if negative).
+    pub fn offset_point(&self, distance_m: f64, left_m: f64) -> RoutePoint {
+        let p = self.point_at(distance_m);
+        let h = p.heading_deg.to_radians();
+        // Heading is clockwise from north: travel is (sin h, cos h), its
+        // left (-cos h, sin h).
+        RoutePoint {
+            x_m: p.x_m - left_m * h.cos(),
+            y_m: p.y_m + left_m * h.sin(),
+            heading_deg: p.heading_deg,
+        }
     }
 }
 
@@ -129,6 +228,56 @@ mod tests {
         }
         let (d, off) = l.project(3.0, 50.0);
         assert_eq!((d, off), (50.0, 3.0));
+    }
+
+    #[test]
+    fn locate_is_signed_and_offset_point_inverts_it() {
+        let l = ell();
+        // Northward first leg: west is left.
+        assert_eq!(l.locate(-3.0, 50.0), (50.0, 3.0));
+        assert_eq!(l.locate(2.0, 50.0), (50.0, -2.0));
+        // Eastward second leg: north is left.
+        let (d, left) = l.locate(125.0 - 100.0, 104.0);
+        assert!((d - 125.0).abs() < 1e-9 && (left - 4.0).abs() < 1e-9);
+        for (d, left) in [(30.0, 1.5), (70.0, -2.5), (130.0, 0.75), (140.0, -1.0)] {
+            let p = l.offset_point(d, left);
+            let (d2, left2) = l.locate(p.x_m, p.y_m);
+            assert!(
+                (d2 - d).abs() < 1e-9 && (left2 - left).abs() < 1e-9,
+                "{d} {left} -> {d2} {left2}"
+            );
+        }
+    }
+
+    #[test]
+    fn sections_give_their_starts_and_spans_bound_the_offset() {
+        let (l, starts) = RouteLine::from_sections(&[
+            vec![(0.0, 0.0), (0.0, 100.0)],
+            vec![(0.0, 104.0), (50.0, 104.0)],
+        ])
+        .unwrap();
+        assert_eq!(starts, vec![0.0, 104.0]);
+        assert_eq!(l.length_m(), 154.0);
+        // No spans: a metre either side.
+        assert_eq!(l.clamp_lateral(10.0, 3.0), DEFAULT_HALF_ROOM_M);
+        assert_eq!(l.clamp_lateral(10.0, -3.0), -DEFAULT_HALF_ROOM_M);
+        let l = l.with_spans(vec![
+            LaneSpan {
+                start_m: 104.0,
+                right_m: -1.5,
+                left_m: 4.7,
+            },
+            LaneSpan {
+                start_m: 0.0,
+                right_m: -1.5,
+                left_m: 1.5,
+            },
+        ]);
+        assert_eq!(l.clamp_lateral(50.0, 3.0), 1.5);
+        assert_eq!(l.clamp_lateral(50.0, -0.5), -0.5);
+        assert_eq!(l.clamp_lateral(120.0, 3.0), 3.0);
+        assert_eq!(l.clamp_lateral(120.0, 9.0), 4.7);
+        assert_eq!(l.clamp_lateral(-5.0, -9.0), -1.5);
     }
 
     #[test]

@@ -7,10 +7,10 @@ use std::time::Duration;
 use super::config::{SumoConfig, SUMO_DEFAULT_SPEED_MODE};
 use super::error::SumoError;
 use super::process::{free_port, loopback, SumoChild};
-use super::route_line::RouteLine;
+use super::route_line::{LaneSpan, RouteLine};
 use super::traci::client::TraciClient;
 use super::traci::codec::Value;
-use super::traci::command::{self as cmd, id, sim_var, vehicle_var, INVALID_DOUBLE};
+use super::traci::command::{self as cmd, id, road_var, sim_var, vehicle_var, INVALID_DOUBLE};
 use super::traci::reply::{Reply, SubscriptionResult};
 use super::zones::{SpeedCommand, ZoneControl, ZoneCounters, ZoneInput};
 use crate::{
@@ -41,6 +41,19 @@ const SIM_VARS: [u8; 3] = [sim_var::TIME, sim_var::DEPARTED_IDS, sim_var::ARRIVE
 /// Speed mode 0: SUMO applies the commanded speed without its own safety
 /// checks (the real car is where it is).
 const SPEED_MODE_EXTERNAL: i32 = 0;
+
+/// Lanes of one edge asked for at most (a bad reply cannot ask for more).
+const MAX_LANES: usize = 64;
+
+/// How far inside a lane's side the real car is kept, metres: SUMO 1.15
+/// takes a vehicle moved off every lane out of the network, and crashes
+/// (SIGSEGV in getRoadID) when that vehicle had not been inserted yet.
+const LANE_EDGE_MARGIN_M: f64 = 0.1;
+
+/// How far off the test route's road (past its outer lanes, or before its
+/// start or past its end) a car given by x/y may be, metres: GPS error and a
+/// shoulder, not another road.
+const MAX_OFF_ROAD_M: f64 = 30.0;
 
 /// How long `close` waits for SUMO to exit after CLOSE.
 const CLOSE_WAIT: Duration = Duration::from_secs(5);
@@ -478,12 +491,13 @@ impl SumoSimulator {
         Ok(())
     }
 
-    /// Fetches a route's edges and lane shapes once, as a polyline.
+    /// Fetches a route's edges, their first lanes' shapes and every lane's
+    /// width once: a polyline along lane 0 and the road's lateral room.
     fn ensure_route(&mut self, route: &str) -> Result<(), SumoError> {
         if self.routes.contains_key(route) {
             return Ok(());
         }
-        let replies = self.exchange(&[cmd::get(0xa6, 0x54, route)])?;
+        let replies = self.exchange(&[cmd::get(id::GET_ROUTE, road_var::ROUTE_EDGES, route)])?;
         let edges = match replies.first() {
             Some(Reply::Get {
                 value: Value::StringList(e),
@@ -495,22 +509,104 @@ impl SumoSimulator {
                 return Ok(());
             }
         };
-        let shapes: Vec<_> = edges
-            .iter()
-            .map(|e| cmd::get(id::GET_LANE, 0x4e, &format!("{e}_0")))
-            .collect();
-        let mut points = Vec::new();
-        for r in self.exchange(&shapes)? {
-            if let Reply::Get {
-                value: Value::Polygon(p),
-                ..
-            } = r
-            {
-                points.extend(p);
-            }
+        let mut requests = Vec::with_capacity(2 * edges.len());
+        for e in &edges {
+            requests.push(cmd::get(
+                id::GET_LANE,
+                road_var::LANE_SHAPE,
+                &format!("{e}_0"),
+            ));
+            requests.push(cmd::get(id::GET_EDGE, road_var::EDGE_LANE_NUMBER, e));
         }
-        let entry = RouteLine::new(points).map(|l| (edges.first().cloned().unwrap_or_default(), l));
+        let replies = self.exchange(&requests)?;
+        let mut sections = Vec::with_capacity(edges.len());
+        let mut lane_counts = Vec::with_capacity(edges.len());
+        for pair in replies.chunks(2) {
+            sections.push(match pair.first() {
+                Some(Reply::Get {
+                    value: Value::Polygon(p),
+                    ..
+                }) => p.clone(),
+                _ => Vec::new(),
+            });
+            lane_counts.push(match pair.get(1) {
+                Some(Reply::Get {
+                    value: Value::Int(n),
+                    ..
+                }) => usize::try_from(*n).unwrap_or(0).min(MAX_LANES),
+                _ => 0,
+            });
+        }
+        let widths = self.lane_widths(&edges, &lane_counts)?;
+        let entry = RouteLine::from_sections(&sections).map(|(line, starts)| {
+            let spans = starts
+                .iter()
+                .zip(&widths)
+                .filter_map(|(start_m, w)| lane_span(*start_m, w))
+                .collect();
+            (
+                edges.first().cloned().unwrap_or_default(),
+                line.with_spans(spans),
+            )
+        });
         self.routes.insert(route.to_string(), entry);
+        Ok(())
+    }
+
+    /// Every lane's width, edge by edge (empty where SUMO did not say).
+    fn lane_widths(
+        &mut self,
+        edges: &[String],
+        lane_counts: &[usize],
+    ) -> Result<Vec<Vec<f64>>, SumoError> {
+        let requests: Vec<_> = edges
+            .iter()
+            .zip(lane_counts)
+            .flat_map(|(e, n)| {
+                (0..*n)
+                    .map(move |i| cmd::get(id::GET_LANE, road_var::LANE_WIDTH, &format!("{e}_{i}")))
+            })
+            .collect();
+        let mut replies = self.exchange(&requests)?.into_iter();
+        Ok(lane_counts
+            .iter()
+            .map(|n| {
+                replies
+                    .by_ref()
+                    .take(*n)
+                    .filter_map(|r| match r {
+                        Reply::Get {
+                            value: Value::Double(w),
+                            ..
+                        } if w.is_finite() && w > 0.0 => Some(w),
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// A car given by x/y is put on the test route at the nearest point; one
+    /// that far from it is somewhere else, and is refused rather than
+    /// dragged onto the route.
+    fn check_near_test_route(&mut self, x_m: f64, y_m: f64) -> Result<(), SimError> {
+        let route = self.config.test_route.clone();
+        self.ensure_route(&route)?;
+        let Some(Some((_, line))) = self.routes.get(&route) else {
+            // No geometry: the step reports the bad route.
+            return Ok(());
+        };
+        let (along_m, left_m) = line.locate(x_m, y_m);
+        let off_m = (left_m - line.clamp_lateral(along_m, left_m)).abs();
+        if off_m > MAX_OFF_ROAD_M {
+            return Err(SimError::InvalidInput {
+                field: "x_m/y_m",
+                reason: format!(
+                    "({x_m:.1}, {y_m:.1}) is {off_m:.1} m off the road of test route `{route}` \
+                     (at most {MAX_OFF_ROAD_M} m)"
+                ),
+            });
+        }
         Ok(())
     }
 
@@ -689,6 +785,19 @@ struct Row {
     state: VehicleState,
 }
 
+/// Where inside the road a point may lie, from lane 0's centre line: lane
+/// 0 is the rightmost, lanes 1.. follow to its left. `None` without widths.
+fn lane_span(start_m: f64, widths_m: &[f64]) -> Option<LaneSpan> {
+    let (first, last) = (widths_m.first()?, widths_m.last()?);
+    // From lane 0's centre to the last lane's centre.
+    let across_m: f64 = widths_m.windows(2).map(|w| 0.5 * (w[0] + w[1])).sum();
+    Some(LaneSpan {
+        start_m,
+        right_m: -(0.5 * first - LANE_EDGE_MARGIN_M).max(0.0),
+        left_m: across_m + (0.5 * last - LANE_EDGE_MARGIN_M).max(0.0),
+    })
+}
+
 /// Where the real car should be at the end of the coming step.
 struct ExternalTarget {
     x_m: f64,
@@ -725,15 +834,19 @@ fn external_target(state: &ExternalState, time_s: f64, line: Option<&RouteLine>)
             }
         }
         (ExternalPosition::Xy { x_m, y_m }, Some(l)) => {
-            // Move along the route by ds, keeping the car's offset from it.
-            let (d0, _) = l.project(x_m, y_m);
-            let (a, b) = (l.point_at(d0), l.point_at(d0 + ds));
+            // Move along the route by ds, keeping the car's offset from it
+            // but inside the road: a car off every lane (GPS error, a
+            // shoulder) leaves SUMO's traffic, or crashes SUMO before its
+            // insertion (see LANE_EDGE_MARGIN_M).
+            let (d0, left_m) = l.locate(x_m, y_m);
+            let d = d0 + ds;
+            let p = l.offset_point(d, l.clamp_lateral(d, left_m));
             ExternalTarget {
-                x_m: x_m + b.x_m - a.x_m,
-                y_m: y_m + b.y_m - a.y_m,
-                angle_deg: b.heading_deg,
+                x_m: p.x_m,
+                y_m: p.y_m,
+                angle_deg: p.heading_deg,
                 speed_mps: v,
-                route_distance_m: d0 + ds,
+                route_distance_m: d,
             }
         }
         (ExternalPosition::Xy { x_m, y_m }, None) => ExternalTarget {
@@ -818,6 +931,9 @@ impl Simulator for SumoSimulator {
         }
         if let Some(t) = state.merge_time_s {
             check_finite("merge_time_s", t)?;
+        }
+        if let ExternalPosition::Xy { x_m, y_m } = state.position {
+            self.check_near_test_route(x_m, y_m)?;
         }
         let slot = self.externals.entry(id).or_insert_with(|| ExternalSlot {
             sumo_id: format!("ext.{id}"),

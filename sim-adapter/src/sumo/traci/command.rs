@@ -16,6 +16,10 @@ pub mod id {
     pub const CLOSE: u8 = 0x7F;
     /// Get a lane variable.
     pub const GET_LANE: u8 = 0xa3;
+    /// Get a route variable.
+    pub const GET_ROUTE: u8 = 0xa6;
+    /// Get an edge variable.
+    pub const GET_EDGE: u8 = 0xaa;
     /// Get a vehicle variable.
     pub const GET_VEHICLE: u8 = 0xa4;
     /// Get a simulation variable.
@@ -68,6 +72,18 @@ pub mod vehicle_var {
     pub const REMOVE: u8 = 0x81;
     /// Add with every attribute (SET).
     pub const ADD_FULL: u8 = 0x85;
+}
+
+/// Route, edge and lane variable ids (GET).
+pub mod road_var {
+    /// A route's edge ids.
+    pub const ROUTE_EDGES: u8 = 0x54;
+    /// An edge's number of lanes.
+    pub const EDGE_LANE_NUMBER: u8 = 0x52;
+    /// A lane's centre line.
+    pub const LANE_SHAPE: u8 = 0x4e;
+    /// A lane's width, metres.
+    pub const LANE_WIDTH: u8 = 0x4d;
 }
 
 /// Simulation variable ids.
