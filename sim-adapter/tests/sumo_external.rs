@@ -288,3 +288,117 @@ fn car_given_by_xy_is_placed_there_and_can_be_taken_out() {
         .iter()
         .all(|v| sim.sumo_id(v.id).is_some_and(|s| !s.starts_with("ext."))));
 }
+
+/// The ramp's first 150 m: a straight 45° line from the origin, its one
+/// 3.2 m lane right of the edge line by half a lane width. A point `d` along
+/// it and `left_m` left of the lane's centre.
+fn ramp_xy(d: f64, left_m: f64) -> (f64, f64) {
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let right_of_edge = 1.6 - left_m;
+    (d * s + right_of_edge * s, d * s - right_of_edge * s)
+}
+
+/// Where a ramp point lies: along the edge line, and right of it.
+fn ramp_along_right(x: f64, y: f64) -> (f64, f64) {
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    ((x + y) * s, (x - y) * s)
+}
+
+/// SUMO 1.15 crashed (SIGSEGV) on the first step of a car given by x/y off
+/// its lane: moveToXY before the car's insertion to a point outside every
+/// lane, then getRoadID. The car is kept inside the lane instead, every
+/// step, at the commanded speed, and SUMO's drivers queue behind it.
+#[test]
+fn car_given_off_its_lane_by_xy_is_kept_inside_it_and_followed() {
+    let mut sim = SumoSimulator::launch(&SumoConfig::bundled(scenario(), STEP_S)).expect("starts");
+    // GPS a lane's width off: 4 m left of the lane's centre (the shoulder).
+    const OFF_LEFT_M: f64 = 4.0;
+    let end_s = 30.0;
+    let mut snaps = Vec::new();
+    let steps = (end_s / STEP_S).round() as usize;
+    for k in 0..=steps {
+        let t = k as f64 * STEP_S;
+        if t >= CAR_START_S - 1e-9 {
+            let mut state = car_state(sim.time_s());
+            let ExternalPosition::RouteDistance { distance_m } = state.position else {
+                unreachable!()
+            };
+            let (x_m, y_m) = ramp_xy(distance_m, OFF_LEFT_M);
+            state.position = ExternalPosition::Xy { x_m, y_m };
+            sim.set_external(7, state).expect("car state");
+        }
+        snaps.push(sim.advance_to(t).expect("SUMO keeps stepping"));
+    }
+    let mut checked = 0;
+    for s in snaps.iter().filter(|s| s.time_s > CAR_START_S + 0.05) {
+        let car = s.external.iter().find(|v| v.id == 7).expect("car in SUMO");
+        let want = car_state(s.time_s);
+        let ExternalPosition::RouteDistance { distance_m } = want.position else {
+            unreachable!()
+        };
+        let (along, right) = ramp_along_right(car.x_m, car.y_m);
+        // Inside the lane: 0.1 m short of its left side (1.6 m left of its
+        // centre), which is the edge line.
+        assert!(
+            (along - distance_m).abs() < 0.05 && (right - 0.1).abs() < 0.05,
+            "t={}: car at {along:.2} m along, {right:.2} m right of the edge line; \
+             wanted {distance_m:.2} m, 0.1 m",
+            s.time_s
+        );
+        assert!(
+            (car.speed_mps - want.speed_mps).abs() < 1e-6,
+            "t={}: {} m/s, commanded {}",
+            s.time_s,
+            car.speed_mps,
+            want.speed_mps
+        );
+        checked += 1;
+    }
+    assert!(checked > 250, "{checked} steps with the car");
+    let stop_m = match car_state(end_s).position {
+        ExternalPosition::RouteDistance { distance_m } => distance_m,
+        ExternalPosition::Xy { .. } => unreachable!(),
+    };
+    let last = snaps.last().expect("snapshots");
+    let follower = last
+        .vehicles
+        .iter()
+        .filter(|v| v.route == "main" && v.route_distance_m < stop_m)
+        .max_by(|a, b| a.route_distance_m.total_cmp(&b.route_distance_m))
+        .expect("a vehicle queued behind the car");
+    assert!(
+        follower.speed_mps < 0.5 && follower.route_distance_m < stop_m - 4.0,
+        "follower stopped behind the car: {} m/s at {} m (car at {stop_m} m)",
+        follower.speed_mps,
+        follower.route_distance_m
+    );
+}
+
+/// A car given far from the test route's road is refused (an error, SUMO
+/// untouched) instead of being dragged onto the route.
+#[test]
+fn car_far_from_the_test_route_is_refused() {
+    let mut sim = SumoSimulator::launch(&SumoConfig::bundled(scenario(), STEP_S)).expect("starts");
+    sim.advance_to(1.0).expect("steps");
+    let (x_m, y_m) = ramp_xy(50.0, 80.0);
+    let err = sim
+        .set_external(
+            9,
+            ExternalState {
+                position: ExternalPosition::Xy { x_m, y_m },
+                speed_mps: 5.0,
+                accel_mps2: 0.0,
+                time_s: sim.time_s(),
+                merge_time_s: None,
+            },
+        )
+        .expect_err("80 m off the ramp");
+    let SimError::InvalidInput { field, reason } = &err else {
+        panic!("unexpected error {err:?}")
+    };
+    assert_eq!(*field, "x_m/y_m");
+    assert!(reason.contains("off the road"), "{reason}");
+    let snap = sim.advance_to(3.0).expect("SUMO keeps stepping");
+    assert!(snap.external.is_empty());
+    assert_eq!(sim.remove_external(9), Err(SimError::UnknownExternal(9)));
+}
