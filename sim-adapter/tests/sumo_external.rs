@@ -402,3 +402,49 @@ fn car_far_from_the_test_route_is_refused() {
     assert!(snap.external.is_empty());
     assert_eq!(sim.remove_external(9), Err(SimError::UnknownExternal(9)));
 }
+
+/// A car driving past the end of the test route leaves SUMO (held at the
+/// route's last point it stood there as an obstacle, reading its old speed)
+/// and comes back when it is on the route again.
+#[test]
+fn car_past_the_end_of_the_test_route_leaves_sumo_and_comes_back() {
+    let mut sim = SumoSimulator::launch(&SumoConfig::bundled(scenario(), STEP_S)).expect("starts");
+    sim.advance_to(1.0).expect("steps");
+    let at = |sim: &SumoSimulator, distance_m: f64| ExternalState {
+        position: ExternalPosition::RouteDistance { distance_m },
+        speed_mps: 8.0,
+        accel_mps2: 0.0,
+        time_s: sim.time_s(),
+        merge_time_s: None,
+    };
+    // Told once, 5 m before the end, then extrapolated at 8 m/s.
+    let near_end_m = 1492.0;
+    sim.set_external(6, at(&sim, near_end_m)).expect("state");
+    let mut seen_m = Vec::new();
+    for _ in 0..20 {
+        let snap = sim.advance_to(sim.time_s() + STEP_S).expect("steps");
+        if let Some(car) = snap.external.iter().find(|v| v.id == 6) {
+            seen_m.push(car.route_distance_m);
+        }
+    }
+    let last_m = *seen_m.last().expect("the car was in SUMO before the end");
+    assert!(
+        seen_m.len() < 10 && last_m > near_end_m && last_m < near_end_m + 6.0,
+        "in SUMO at {seen_m:?}"
+    );
+    let snap = sim.snapshot();
+    assert!(snap.external.is_empty(), "gone past the end");
+    assert!(snap
+        .vehicles
+        .iter()
+        .all(|v| sim.sumo_id(v.id).is_some_and(|s| !s.starts_with("ext."))));
+    // Still known: back on the route, it is back in SUMO.
+    sim.set_external(6, at(&sim, 300.0)).expect("state");
+    let snap = sim.advance_to(sim.time_s() + STEP_S).expect("steps");
+    let car = snap
+        .external
+        .iter()
+        .find(|v| v.id == 6)
+        .expect("back in SUMO");
+    assert!((car.route_distance_m - 300.8).abs() < 1e-6, "{car:?}");
+}

@@ -174,6 +174,27 @@ impl RouteLine {
         (best.0, best.2)
     }
 
+    /// The distance along the line of `(x_m, y_m)`, continuing the line
+    /// straight past its ends: negative before its start, above its length
+    /// past its end.
+    pub fn along_extended(&self, x_m: f64, y_m: f64) -> f64 {
+        let (along, _) = self.locate(x_m, y_m);
+        let n = self.points.len();
+        let ahead = |a: (f64, f64), b: (f64, f64), from: (f64, f64)| {
+            let len = hypot(a, b);
+            ((x_m - from.0) * (b.0 - a.0) + (y_m - from.1) * (b.1 - a.1)) / len
+        };
+        if along >= self.length_m() - 1e-9 {
+            let (a, b) = (self.points[n - 2], self.points[n - 1]);
+            self.length_m() + ahead(a, b, b).max(0.0)
+        } else if along <= 1e-9 {
+            let (a, b) = (self.points[0], self.points[1]);
+            ahead(a, b, a).min(0.0)
+        } else {
+            along
+        }
+    }
+
     /// The point `distance_m` along the line (clamped to its ends), moved
     /// `left_m` to the left of the direction of travel (right if negative).
     pub fn offset_point(&self, distance_m: f64, left_m: f64) -> RoutePoint {
@@ -247,6 +268,14 @@ mod tests {
                 "{d} {left} -> {d2} {left2}"
             );
         }
+    }
+
+    #[test]
+    fn along_extended_runs_on_past_the_ends() {
+        let l = ell();
+        assert_eq!(l.along_extended(60.0, 101.0), 160.0);
+        assert_eq!(l.along_extended(1.0, -7.0), -7.0);
+        assert_eq!(l.along_extended(0.5, 30.0), 30.0);
     }
 
     #[test]

@@ -343,6 +343,24 @@ impl SumoSimulator {
                 .and_then(|r| r.as_ref().map(|(_, l)| l.clone()))
         };
         for slot in self.externals.values_mut() {
+            let target = external_target(&slot.state, next_t, line.as_ref());
+            slot.route_distance_m = target.route_distance_m;
+            if line
+                .as_ref()
+                .is_some_and(|l| target.route_distance_m > l.length_m())
+            {
+                // Past the end of the test route: the car has left the
+                // network. Held at the route's last point it would stand
+                // there as an obstacle; it comes back when it is on the
+                // route again.
+                if slot.added {
+                    requests.push(cmd::remove_vehicle(&slot.sumo_id));
+                    tolerated.push(true);
+                    self.vehicles.remove(&slot.sumo_id);
+                    slot.added = false;
+                }
+                continue;
+            }
             if !slot.added {
                 requests.push(cmd::add_vehicle(
                     &slot.sumo_id,
@@ -352,8 +370,6 @@ impl SumoSimulator {
                 tolerated.push(false);
                 slot.added = true;
             }
-            let target = external_target(&slot.state, next_t, line.as_ref());
-            slot.route_distance_m = target.route_distance_m;
             for r in [
                 cmd::set_speed_mode(&slot.sumo_id, SPEED_MODE_EXTERNAL),
                 cmd::move_to_xy(
@@ -838,8 +854,8 @@ fn external_target(state: &ExternalState, time_s: f64, line: Option<&RouteLine>)
             // but inside the road: a car off every lane (GPS error, a
             // shoulder) leaves SUMO's traffic, or crashes SUMO before its
             // insertion (see LANE_EDGE_MARGIN_M).
-            let (d0, left_m) = l.locate(x_m, y_m);
-            let d = d0 + ds;
+            let (_, left_m) = l.locate(x_m, y_m);
+            let d = l.along_extended(x_m, y_m) + ds;
             let p = l.offset_point(d, l.clamp_lateral(d, left_m));
             ExternalTarget {
                 x_m: p.x_m,
