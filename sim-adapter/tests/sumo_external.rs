@@ -448,3 +448,41 @@ fn car_past_the_end_of_the_test_route_leaves_sumo_and_comes_back() {
         .expect("back in SUMO");
     assert!((car.route_distance_m - 300.8).abs() < 1e-6, "{car:?}");
 }
+
+/// A `.sumocfg` without the test route: the car is refused (an error
+/// naming the route) instead of a refused insertion ending the step, and
+/// SUMO keeps running.
+#[test]
+fn car_on_a_test_route_sumo_lacks_is_refused() {
+    let mut config = SumoConfig::bundled(scenario(), STEP_S);
+    config.test_route = "no_such_route".into();
+    let mut sim = SumoSimulator::launch(&config).expect("starts");
+    sim.advance_to(1.0).expect("steps");
+    for position in [
+        ExternalPosition::RouteDistance { distance_m: 50.0 },
+        ExternalPosition::Xy {
+            x_m: 35.0,
+            y_m: 35.0,
+        },
+    ] {
+        let err = sim
+            .set_external(
+                4,
+                ExternalState {
+                    position,
+                    speed_mps: 5.0,
+                    accel_mps2: 0.0,
+                    time_s: sim.time_s(),
+                    merge_time_s: None,
+                },
+            )
+            .expect_err("no test route");
+        let SimError::InvalidInput { field, reason } = &err else {
+            panic!("unexpected error {err:?}")
+        };
+        assert_eq!(*field, "test_route");
+        assert!(reason.contains("`no_such_route`"), "{reason}");
+    }
+    let snap = sim.advance_to(3.0).expect("SUMO keeps stepping");
+    assert!(snap.external.is_empty() && !snap.vehicles.is_empty());
+}

@@ -602,14 +602,24 @@ impl SumoSimulator {
             .collect())
     }
 
-    /// A car given by x/y is put on the test route at the nearest point; one
-    /// that far from it is somewhere else, and is refused rather than
-    /// dragged onto the route.
-    fn check_near_test_route(&mut self, x_m: f64, y_m: f64) -> Result<(), SimError> {
+    /// The car drives on the test route: SUMO must know it (a `.sumocfg`
+    /// without it would refuse the car's insertion, and a refused step ends
+    /// the run), and a car given by x/y, put on the route at the nearest
+    /// point, must be near it; one far from it is somewhere else, and is
+    /// refused rather than dragged onto the route.
+    fn check_test_route(&mut self, position: ExternalPosition) -> Result<(), SimError> {
         let route = self.config.test_route.clone();
         self.ensure_route(&route)?;
         let Some(Some((_, line))) = self.routes.get(&route) else {
-            // No geometry: the step reports the bad route.
+            return Err(SimError::InvalidInput {
+                field: "test_route",
+                reason: format!(
+                    "SUMO has no route `{route}` with a lane shape to put the car on \
+                     (the .sumocfg's routes must define it)"
+                ),
+            });
+        };
+        let ExternalPosition::Xy { x_m, y_m } = position else {
             return Ok(());
         };
         let (along_m, left_m) = line.locate(x_m, y_m);
@@ -872,8 +882,8 @@ fn external_target(state: &ExternalState, time_s: f64, line: Option<&RouteLine>)
             speed_mps: v,
             route_distance_m: 0.0,
         },
-        // No geometry for the test route (SUMO refused it): the best guess
-        // is its start; the add itself will report the bad route.
+        // No geometry for the test route: not reached, set_external refuses
+        // the car then; the best guess would be the route's start.
         (ExternalPosition::RouteDistance { distance_m }, None) => ExternalTarget {
             x_m: 0.0,
             y_m: 0.0,
@@ -948,9 +958,7 @@ impl Simulator for SumoSimulator {
         if let Some(t) = state.merge_time_s {
             check_finite("merge_time_s", t)?;
         }
-        if let ExternalPosition::Xy { x_m, y_m } = state.position {
-            self.check_near_test_route(x_m, y_m)?;
-        }
+        self.check_test_route(state.position)?;
         let slot = self.externals.entry(id).or_insert_with(|| ExternalSlot {
             sumo_id: format!("ext.{id}"),
             state,
