@@ -486,3 +486,49 @@ fn car_on_a_test_route_sumo_lacks_is_refused() {
     let snap = sim.advance_to(3.0).expect("SUMO keeps stepping");
     assert!(snap.external.is_empty() && !snap.vehicles.is_empty());
 }
+
+/// Across a junction the route's line is a chord of SUMO's internal lane:
+/// a car given off it there is put on the chord, where it stays within the
+/// internal lane (off it, SUMO 1.15 could crash as on a plain edge).
+#[test]
+fn car_given_off_its_lane_in_a_junction_is_put_on_the_chord() {
+    let mut sim = SumoSimulator::launch(&SumoConfig::bundled(scenario(), STEP_S)).expect("starts");
+    sim.advance_to(1.0).expect("steps");
+    // The merge: the ramp's lane ends at (166.90, 138.21), the shared
+    // road's begins at (197.67, 141.76).
+    let (a, b) = ((166.90_f64, 138.21_f64), (197.67_f64, 141.76_f64));
+    let len = (b.0 - a.0).hypot(b.1 - a.1);
+    let (ux, uy) = ((b.0 - a.0) / len, (b.1 - a.1) / len);
+    let mid = (a.0 + 0.5 * len * ux, a.1 + 0.5 * len * uy);
+    // 3 m left of the chord (left of travel is (-uy, ux)).
+    let given = (mid.0 - 3.0 * uy, mid.1 + 3.0 * ux);
+    for _ in 0..5 {
+        let t = sim.time_s();
+        sim.set_external(
+            8,
+            ExternalState {
+                position: ExternalPosition::Xy {
+                    x_m: given.0,
+                    y_m: given.1,
+                },
+                speed_mps: 0.0,
+                accel_mps2: 0.0,
+                time_s: t,
+                merge_time_s: None,
+            },
+        )
+        .expect("state");
+        let snap = sim.advance_to(t + STEP_S).expect("SUMO keeps stepping");
+        let car = snap
+            .external
+            .iter()
+            .find(|v| v.id == 8)
+            .expect("car in SUMO");
+        assert!(
+            (car.x_m - mid.0).abs() < 0.05 && (car.y_m - mid.1).abs() < 0.05,
+            "({}, {}) vs the chord's middle {mid:?}",
+            car.x_m,
+            car.y_m
+        );
+    }
+}

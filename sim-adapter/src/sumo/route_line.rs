@@ -64,14 +64,15 @@ impl RouteLine {
     }
 
     /// A line through consecutive sections (a route's lanes, edge by edge),
-    /// and the route distance where each section begins.
-    pub fn from_sections(sections: &[Vec<(f64, f64)>]) -> Option<(RouteLine, Vec<f64>)> {
-        let mut starts = Vec::with_capacity(sections.len());
+    /// and the route distances where each section begins and ends (the
+    /// line joins one section's end to the next one's start straight).
+    pub fn from_sections(sections: &[Vec<(f64, f64)>]) -> Option<(RouteLine, Vec<(f64, f64)>)> {
+        let mut bounds = Vec::with_capacity(sections.len());
         let mut points = Vec::new();
         let mut run_m = 0.0;
         let mut prev: Option<(f64, f64)> = None;
         for section in sections {
-            let mut first = true;
+            let mut start_m = None;
             for &p in section
                 .iter()
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
@@ -79,19 +80,14 @@ impl RouteLine {
                 if let Some(q) = prev {
                     run_m += hypot(q, p);
                 }
-                if first {
-                    starts.push(run_m);
-                    first = false;
-                }
+                start_m.get_or_insert(run_m);
                 prev = Some(p);
                 points.push(p);
             }
-            if first {
-                // An empty section starts where the line stands.
-                starts.push(run_m);
-            }
+            // An empty section starts and ends where the line stands.
+            bounds.push((start_m.unwrap_or(run_m), run_m));
         }
-        RouteLine::new(points).map(|l| (l, starts))
+        RouteLine::new(points).map(|l| (l, bounds))
     }
 
     /// The same line with the road's lateral room along it (spans sorted by
@@ -280,12 +276,12 @@ mod tests {
 
     #[test]
     fn sections_give_their_starts_and_spans_bound_the_offset() {
-        let (l, starts) = RouteLine::from_sections(&[
+        let (l, bounds) = RouteLine::from_sections(&[
             vec![(0.0, 0.0), (0.0, 100.0)],
             vec![(0.0, 104.0), (50.0, 104.0)],
         ])
         .unwrap();
-        assert_eq!(starts, vec![0.0, 104.0]);
+        assert_eq!(bounds, vec![(0.0, 100.0), (104.0, 154.0)]);
         assert_eq!(l.length_m(), 154.0);
         // No spans: a metre either side.
         assert_eq!(l.clamp_lateral(10.0, 3.0), DEFAULT_HALF_ROOM_M);

@@ -554,12 +554,20 @@ impl SumoSimulator {
             });
         }
         let widths = self.lane_widths(&edges, &lane_counts)?;
-        let entry = RouteLine::from_sections(&sections).map(|(line, starts)| {
-            let spans = starts
-                .iter()
-                .zip(&widths)
-                .filter_map(|(start_m, w)| lane_span(*start_m, w))
-                .collect();
+        let entry = RouteLine::from_sections(&sections).map(|(line, bounds)| {
+            let mut spans = Vec::with_capacity(2 * bounds.len());
+            for ((start_m, end_m), w) in bounds.iter().zip(&widths) {
+                spans.extend(lane_span(*start_m, w));
+                // Across the junction to the next edge the line is a chord
+                // of SUMO's internal lane, not its curve: no lateral room
+                // there, so the chord's bow alone separates the car from
+                // that lane.
+                spans.push(LaneSpan {
+                    start_m: *end_m,
+                    right_m: 0.0,
+                    left_m: 0.0,
+                });
+            }
             (
                 edges.first().cloned().unwrap_or_default(),
                 line.with_spans(spans),
