@@ -470,12 +470,13 @@ fn decode_input(
     (&mut source)
         .take(READ_BUFFER as u64)
         .read_to_end(&mut prefix)?;
-    let capture = matches!(
-        recordings::detect(None, &prefix),
-        Some(recordings::Format::Pcap | recordings::Format::Pcapng)
+    // The content decides (a JSON export named like its log is JSON); the
+    // name only tells the log's kind where the layouts agree.
+    let is_ode = matches!(
+        recordings::detect(name, &prefix),
+        Some(recordings::Format::OdeBsmTx | recordings::Format::OdeRxMsg)
     );
     let hint = name.and_then(LogKind::from_file_name);
-    let is_ode = !capture && (hint.is_some() || ode::sniff(&prefix));
     let reader = BufReader::with_capacity(READ_BUFFER, io::Cursor::new(prefix).chain(source));
     if is_ode {
         return Ok(decode_ode(out, opts, reader, hint, tally)?);
