@@ -36,7 +36,7 @@ fn own_bsm_goes_to_the_obu_as_immediate_forward_text() {
     );
     let payload = recordings::ifm::payload_of(&text).expect("hex payload");
     let bsm = j2735::Bsm::decode(&payload).expect("payload is a BSM frame");
-    assert_eq!(bsm.temporary_id, [86, 82, 66, 1]);
+    assert_eq!(bsm.temporary_id, [67, 65, 82, 1]);
     let out = child.join().unwrap();
     assert!(
         out.status.success(),

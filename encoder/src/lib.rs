@@ -4,6 +4,7 @@
 //!   JSON form of `vrbridge decode` / `encode`; exact round trips.
 //! - [`Bsm`]: the same message in SI units, "unavailable" as `None`.
 //! - [`VrTag`]: the coordination data packed into elev / size (DESIGN.md).
+//! - [`is_virtual_id`]: the TemporaryIDs reserved for virtual vehicles.
 //! - [`frames`]: every frame in a buffer, bare or in 1609.2 / WSMP envelopes.
 //!
 //! UPER comes from the project's own ASN.1 (`asn/j2735-bsm.asn`), compiled by
@@ -22,6 +23,7 @@ mod hex_bytes;
 pub mod raw;
 mod sec_mark;
 mod uper;
+mod virtual_id;
 mod vr_tag;
 
 pub use bit_string::BitString;
@@ -32,4 +34,5 @@ pub use envelope::{
 pub use error::{DecodeError, EncodeError};
 pub use frame::{decode_frame, encode_frame, DecodedFrame};
 pub use sec_mark::{resolve_sec_mark, sec_mark_of};
+pub use virtual_id::{is_virtual_id, virtual_id_range_text, VIRTUAL_ID_PREFIXES};
 pub use vr_tag::{VrClamps, VrTag};

@@ -86,6 +86,7 @@ impl Config {
     /// Parses and checks a config text.
     pub fn parse(text: &str) -> Result<Config, ConfigError> {
         let config: Config = toml::from_str(text)?;
+        check_temporary_id_length(text)?;
         config.route()?;
         let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 1000.0;
         if !rate_ok(config.io.can_rate_hz) || !rate_ok(config.io.bsm_rate_hz) {
@@ -94,6 +95,23 @@ impl Config {
             ));
         }
         config.safety.check().map_err(ConfigError::Invalid)?;
+        let id = config.control.temporary_id;
+        if j2735::is_virtual_id(id) {
+            // A bridge drops every BSM in that range as a virtual vehicle's:
+            // the car would never join the simulation, silently.
+            return Err(ConfigError::Invalid(format!(
+                "control.temporary_id {:02X}{:02X}{:02X}{:02X} lies in the range reserved for \
+                 virtual vehicles, {} (where the bridge's bsm.id_prefix puts them); \
+                 choose a first byte outside 0x{:02X}..=0x{:02X}",
+                id[0],
+                id[1],
+                id[2],
+                id[3],
+                j2735::virtual_id_range_text(),
+                j2735::VIRTUAL_ID_PREFIXES.start(),
+                j2735::VIRTUAL_ID_PREFIXES.end(),
+            )));
+        }
         config
             .control
             .lane
@@ -105,6 +123,22 @@ impl Config {
     /// The validated route.
     pub fn route(&self) -> Result<Route, RouteError> {
         Route::new(self.route.clone())
+    }
+}
+
+/// serde fills a `[u8; 4]` from the first four items of a longer array and
+/// ignores the rest, so a 5-byte id would be cut short silently: check the
+/// array's length in the text itself.
+fn check_temporary_id_length(text: &str) -> Result<(), ConfigError> {
+    let table: toml::Table = toml::from_str(text)?;
+    let Some(value) = table.get("control").and_then(|c| c.get("temporary_id")) else {
+        return Ok(());
+    };
+    match value.as_array() {
+        Some(bytes) if bytes.len() == 4 => Ok(()),
+        _ => Err(ConfigError::Invalid(format!(
+            "control.temporary_id must be 4 bytes, e.g. [0x43, 0x41, 0x52, 0x01] (got {value})"
+        ))),
     }
 }
 
@@ -134,6 +168,17 @@ mod tests {
         assert!(Config::parse(&format!("{base}\n[bogus]\nx = 1\n")).is_err());
         let bad = base.replace("can_rate_hz = 50.0", "can_rate_hz = 0.0");
         assert!(Config::parse(&bad).is_err());
+        let bad = base.replace(
+            "temporary_id = [67, 65, 82, 1]",
+            "temporary_id = [86, 1, 2, 3]",
+        );
+        assert_ne!(bad, base);
+        let e = Config::parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("control.temporary_id 56010203"), "{e}");
+        assert!(
+            e.contains("bsm.id_prefix") && e.contains("0x56000000"),
+            "{e}"
+        );
         let bad = base.replace("other_length_m = 5.0", "other_length_m = -1.0");
         assert_ne!(bad, base);
         assert!(Config::parse(&bad).is_err());

@@ -85,7 +85,7 @@ impl Default for ControlParams {
             leader_change_tolerance_s: 0.05,
             min_leader_speed_mps: 1.0,
             virtual_timeout_ms: 1000,
-            temporary_id: [0x56, 0x52, 0x42, 0x01],
+            temporary_id: [0x43, 0x41, 0x52, 0x01],
             odometry: OdometryParams::default(),
             limit_anticipation_decel_mps2: 1.5,
             lane: LaneParams::default(),
