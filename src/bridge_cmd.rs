@@ -40,6 +40,10 @@ pub struct BridgeArgs {
     /// Listen for the car's BSMs on udp://ADDR:PORT.
     #[arg(long)]
     listen: Option<String>,
+    /// Take the car's BSMs only from this sender IP (repeatable; replaces
+    /// listen.allow).
+    #[arg(long)]
+    allow: Vec<std::net::IpAddr>,
     /// MQTT: `embedded` (a broker on loopback), mqtt://[user:pass@]HOST:PORT or
     /// mqtts://HOST[:PORT][?ca=FILE[&cert=FILE&key=FILE]].
     #[arg(long)]
@@ -100,6 +104,7 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
             obu: args.obu,
             framing: args.framing,
             listen: args.listen,
+            allow: args.allow,
             mqtt: args.mqtt,
             duration_s: args.duration,
             virtual_clock: args.virtual_clock,
@@ -111,7 +116,7 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()
         .context("starting the async runtime")?;
-    let stats = runtime.block_on(async {
+    let outcome = runtime.block_on(async {
         let ctrl_c = async {
             if tokio::signal::ctrl_c().await.is_err() {
                 // No signal handling here: run until the duration ends.
@@ -119,7 +124,9 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
             }
         };
         bridge::run(config, ctrl_c).await
-    })?;
-    eprintln!("{}", stats.summary());
+    });
+    // The summary on every way out, a failed run's included.
+    eprintln!("{}", outcome.stats.summary());
+    outcome.result?;
     Ok(ExitCode::SUCCESS)
 }

@@ -57,6 +57,16 @@ impl BsmBuilder {
         self.id_prefix
     }
 
+    /// Whether `id` is the TemporaryID of a vehicle this builder has sent
+    /// lately (vehicles that left are forgotten now and then; ids past 2^24
+    /// read as not assigned).
+    pub fn assigned(&self, id: [u8; 4]) -> bool {
+        id[0] == self.id_prefix
+            && self
+                .msg_counts
+                .contains_key(&u32::from_be_bytes([0, id[1], id[2], id[3]]))
+    }
+
     /// The BSM of `state` at simulation time `time_s`, and which tag values
     /// were clamped. Advances the vehicle's msgCnt (0..=127, wrapping).
     pub fn build(

@@ -33,6 +33,9 @@ pub struct BridgeConfig {
     pub record: Option<PathBuf>,
     /// Write the counters as JSON to this file at exit.
     pub stats_json: Option<PathBuf>,
+    /// The file this config was read from (named in its errors).
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
 }
 
 /// Which simulator.
@@ -161,10 +164,17 @@ impl Default for OriginConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BsmConfig {
-    /// First byte of every virtual vehicle's TemporaryID.
+    /// First byte of every virtual vehicle's TemporaryID; must lie in the
+    /// reserved range [`j2735::VIRTUAL_ID_PREFIXES`] (0x56..=0x59).
     pub id_prefix: u8,
     /// A car not heard from for this long is taken out, seconds.
     pub car_timeout_s: f64,
+    /// Cars in the simulation at most; BSMs of further TemporaryIDs are
+    /// dropped (counted as `car_limit`) until one goes silent.
+    pub max_cars: usize,
+    /// A car is taken in only within this distance of the simulated area
+    /// (the bounding box of the network), metres.
+    pub car_area_margin_m: f64,
 }
 
 impl Default for BsmConfig {
@@ -172,6 +182,8 @@ impl Default for BsmConfig {
         BsmConfig {
             id_prefix: 0x56,
             car_timeout_s: 2.0,
+            max_cars: 4,
+            car_area_margin_m: 200.0,
         }
     }
 }
@@ -191,19 +203,28 @@ fn default_framing() -> String {
     "raw".into()
 }
 
-/// The ifm section.
+/// The ifm section (RSU 4.1 Immediate Forward).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IfmConfig {
-    /// PSID as the radio wants it written.
+    /// PSID in hex as the radio wants it written: `0x` and 1 to 8 hex
+    /// digits (`0x20` for the BSM).
     pub psid: String,
     /// Priority 0..=7.
     pub priority: u8,
-    /// `CONT` or `ALT`.
+    /// `CONT` (continuous) or `ALT` (alternating).
     pub tx_mode: String,
-    /// Radio channel.
+    /// Radio channel, [`TX_CHANNELS`]: the DSRC channels 172..=184 (C-V2X
+    /// radios use 183 for safety messages, inside that range).
     pub tx_channel: u16,
 }
+
+/// The radio channels `ifm.tx_channel` may name: the 5.9 GHz DSRC band,
+/// 172 to 184.
+pub const TX_CHANNELS: std::ops::RangeInclusive<u16> = 172..=184;
+
+/// Largest UDP payload over IPv4, bytes: the cap on `listen.max_datagram_bytes`.
+pub const MAX_DATAGRAM_BYTES: usize = 65_507;
 
 impl Default for IfmConfig {
     fn default() -> IfmConfig {
@@ -226,13 +247,21 @@ pub struct ListenConfig {
     /// Sender IPs accepted; empty = any.
     #[serde(default)]
     pub allow: Vec<IpAddr>,
-    /// Longest datagram accepted, bytes.
+    /// Longest datagram accepted, bytes (1..=65507).
     #[serde(default = "default_max_datagram")]
     pub max_datagram_bytes: usize,
+    /// Datagrams taken in per step at most (the newest); the rest are
+    /// dropped (counted as `intake_overflow`), so a flood cannot make the
+    /// loop late.
+    #[serde(default = "default_max_datagrams_per_step")]
+    pub max_datagrams_per_step: usize,
 }
 
 fn default_max_datagram() -> usize {
     2048
+}
+fn default_max_datagrams_per_step() -> usize {
+    64
 }
 
 /// The mqtt section.
@@ -297,6 +326,8 @@ pub struct Overrides {
     pub framing: Option<Framing>,
     /// `--listen`.
     pub listen: Option<String>,
+    /// `--allow` (replaces `listen.allow` when given).
+    pub allow: Vec<IpAddr>,
     /// `--mqtt`.
     pub mqtt: Option<String>,
     /// `--duration`.
@@ -346,7 +377,12 @@ impl BridgeConfig {
             error,
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        BridgeConfig::from_toml(&text, base)
+        let mut config = BridgeConfig::from_toml(&text, base).map_err(|e| match e {
+            BridgeError::Config(m) => BridgeError::Config(format!("{}: {m}", path.display())),
+            other => other,
+        })?;
+        config.source = Some(path.to_path_buf());
+        Ok(config)
     }
 
     /// Applies the command line's overrides.
@@ -391,7 +427,18 @@ impl BridgeConfig {
                         addr,
                         allow: Vec::new(),
                         max_datagram_bytes: default_max_datagram(),
+                        max_datagrams_per_step: default_max_datagrams_per_step(),
                     })
+                }
+            }
+        }
+        if !o.allow.is_empty() {
+            match &mut self.listen {
+                Some(l) => l.allow = o.allow,
+                None => {
+                    return Err(BridgeError::Config(
+                        "--allow: no listener to apply it to (add --listen or [listen])".into(),
+                    ))
                 }
             }
         }
@@ -413,24 +460,64 @@ impl BridgeConfig {
         self.check()
     }
 
-    /// Checks what can be checked without opening anything.
+    /// Checks what can be checked without opening anything. Each error
+    /// names the field (and the flag that sets it) and the config file.
     pub fn check(&self) -> Result<(), BridgeError> {
-        let bad = |m: String| Err(BridgeError::Config(m));
+        let file = self
+            .source
+            .as_ref()
+            .map(|p| format!("{}: ", p.display()))
+            .unwrap_or_default();
+        let bad = |field: &str, m: String| -> Result<(), BridgeError> {
+            Err(BridgeError::Config(format!("{file}{field}: {m}")))
+        };
         if let Some(step) = self.clock.step_s {
             if !(step.is_finite() && step > 0.0 && step <= 10.0) {
-                return bad(format!("clock.step_s must be within (0, 10] (got {step})"));
+                return bad(
+                    "clock.step_s",
+                    format!("must be within (0, 10] (got {step})"),
+                );
             }
         }
         if let Some(d) = self.clock.duration_s {
             if !(d.is_finite() && d >= 0.0) {
-                return bad(format!("duration must be >= 0 seconds (got {d})"));
+                return bad(
+                    "clock.duration_s (--duration)",
+                    format!("must be >= 0 seconds (got {d})"),
+                );
             }
         }
         if !(self.simulator.warmup_s.is_finite() && self.simulator.warmup_s >= 0.0) {
-            return bad("simulator.warmup_s must be >= 0".into());
+            return bad("simulator.warmup_s", "must be >= 0".into());
         }
-        if !(self.bsm.car_timeout_s.is_finite() && self.bsm.car_timeout_s > 0.0) {
-            return bad("bsm.car_timeout_s must be > 0".into());
+        let b = &self.bsm;
+        if !(b.car_timeout_s.is_finite() && b.car_timeout_s > 0.0) {
+            return bad("bsm.car_timeout_s", "must be > 0".into());
+        }
+        if !j2735::VIRTUAL_ID_PREFIXES.contains(&b.id_prefix) {
+            return bad(
+                "bsm.id_prefix",
+                format!(
+                    "0x{:02X} is outside the TemporaryIDs reserved for virtual vehicles ({}): \
+                     its first byte must be 0x{:02X}..=0x{:02X}",
+                    b.id_prefix,
+                    j2735::virtual_id_range_text(),
+                    j2735::VIRTUAL_ID_PREFIXES.start(),
+                    j2735::VIRTUAL_ID_PREFIXES.end()
+                ),
+            );
+        }
+        if !(1..=MAX_CARS).contains(&b.max_cars) {
+            return bad(
+                "bsm.max_cars",
+                format!("must be within 1..={MAX_CARS} (got {})", b.max_cars),
+            );
+        }
+        if !(b.car_area_margin_m.is_finite() && b.car_area_margin_m >= 0.0) {
+            return bad(
+                "bsm.car_area_margin_m",
+                format!("must be >= 0 metres (got {})", b.car_area_margin_m),
+            );
         }
         let o = self.origin;
         if !(o.latitude_deg.abs() < 89.0
@@ -438,28 +525,139 @@ impl BridgeConfig {
             && o.height_m.is_finite())
         {
             return bad(
-                "origin must be a latitude within ±89° and a longitude within ±180°".into(),
+                "origin",
+                "must be a latitude within ±89° and a longitude within ±180°".into(),
             );
         }
         for obu in &self.obu {
-            obu.framing
-                .parse::<Framing>()
-                .map_err(|e| BridgeError::Config(format!("obu {}: {e}", obu.to)))?;
+            let field = "obu.to (--obu)";
+            if let Err(e) = obu.framing.parse::<Framing>() {
+                return bad("obu.framing (--framing)", format!("obu {}: {e}", obu.to));
+            }
+            let to = match parse_udp_url(&obu.to) {
+                Ok(to) => to,
+                Err(_) => return bad(field, format!("`{}` is no HOST:PORT", obu.to)),
+            };
+            if to.port() == 0 {
+                return bad(field, format!("`{}`: port 0 is no destination", obu.to));
+            }
+            if to.ip().is_unspecified() {
+                return bad(
+                    field,
+                    format!("`{}`: {} is no destination address", obu.to, to.ip()),
+                );
+            }
+        }
+        self.check_ifm(&bad)?;
+        if let Some(l) = &self.listen {
+            if parse_udp_url(&l.addr).is_err() {
+                return bad(
+                    "listen.addr (--listen)",
+                    format!("`{}` is no ADDR:PORT", l.addr),
+                );
+            }
+            if !(1..=MAX_DATAGRAM_BYTES).contains(&l.max_datagram_bytes) {
+                return bad(
+                    "listen.max_datagram_bytes",
+                    format!(
+                        "must be within 1..={MAX_DATAGRAM_BYTES} (got {})",
+                        l.max_datagram_bytes
+                    ),
+                );
+            }
+            if !(1..=MAX_DATAGRAMS_PER_STEP).contains(&l.max_datagrams_per_step) {
+                return bad(
+                    "listen.max_datagrams_per_step",
+                    format!(
+                        "must be within 1..={MAX_DATAGRAMS_PER_STEP} (got {})",
+                        l.max_datagrams_per_step
+                    ),
+                );
+            }
         }
         if let Some(m) = &self.mqtt {
-            m.broker
-                .parse::<MqttUrl>()
-                .map_err(|e| BridgeError::Config(e.to_string()))?;
+            match m.broker.parse::<MqttUrl>() {
+                Err(e) => return bad("mqtt.broker (--mqtt)", e.to_string()),
+                Ok(url) if url.is_embedded() => {
+                    if parse_udp_url(&m.embedded_listen).is_err() {
+                        return bad(
+                            "mqtt.embedded_listen",
+                            format!("`{}` is no ADDR:PORT", m.embedded_listen),
+                        );
+                    }
+                }
+                Ok(_) => {}
+            }
         }
-        chrono::DateTime::parse_from_rfc3339(&self.clock.virtual_epoch_utc).map_err(|e| {
-            BridgeError::Config(format!(
-                "clock.virtual_epoch_utc `{}`: {e}",
-                self.clock.virtual_epoch_utc
-            ))
-        })?;
+        if let Some(path) = &self.record {
+            let ext = path.extension().and_then(|e| e.to_str());
+            if !matches!(ext, Some("pcapng" | "jsonl" | "json")) {
+                return bad(
+                    "record (--record)",
+                    format!(
+                        "`{}`: the file name must end in .pcapng (a capture) or .jsonl \
+                         (JSON lines); the format follows the name",
+                        path.display()
+                    ),
+                );
+            }
+        }
+        if let Err(e) = chrono::DateTime::parse_from_rfc3339(&self.clock.virtual_epoch_utc) {
+            return bad(
+                "clock.virtual_epoch_utc",
+                format!("`{}`: {e}", self.clock.virtual_epoch_utc),
+            );
+        }
+        Ok(())
+    }
+
+    /// The `[ifm]` values against RSU 4.1's Immediate Forward ranges.
+    fn check_ifm(
+        &self,
+        bad: &dyn Fn(&str, String) -> Result<(), BridgeError>,
+    ) -> Result<(), BridgeError> {
+        let i = &self.ifm;
+        if i.priority > 7 {
+            return bad(
+                "ifm.priority",
+                format!("must be within 0..=7 (got {})", i.priority),
+            );
+        }
+        if !matches!(i.tx_mode.as_str(), "CONT" | "ALT") {
+            return bad(
+                "ifm.tx_mode",
+                format!("must be CONT or ALT (got `{}`)", i.tx_mode),
+            );
+        }
+        if !TX_CHANNELS.contains(&i.tx_channel) {
+            return bad(
+                "ifm.tx_channel",
+                format!(
+                    "must be a DSRC channel within {}..={} (got {})",
+                    TX_CHANNELS.start(),
+                    TX_CHANNELS.end(),
+                    i.tx_channel
+                ),
+            );
+        }
+        let digits = i.psid.strip_prefix("0x").unwrap_or("");
+        if digits.is_empty() || digits.len() > 8 || !digits.chars().all(|c| c.is_ascii_hexdigit()) {
+            return bad(
+                "ifm.psid",
+                format!(
+                    "must be hex, `0x` and 1 to 8 digits, e.g. `0x20` (got `{}`)",
+                    i.psid
+                ),
+            );
+        }
         Ok(())
     }
 }
+
+/// The cap on `bsm.max_cars`.
+pub const MAX_CARS: usize = 1000;
+/// The cap on `listen.max_datagrams_per_step`.
+pub const MAX_DATAGRAMS_PER_STEP: usize = 100_000;
 
 #[cfg(test)]
 mod tests {

@@ -7,6 +7,7 @@ use crate::bsm_builder::BsmBuilder;
 use crate::car_intake::{car_state, external_id, hex_id};
 use crate::counters::CoreCounters;
 use crate::geodesy::LocalOrigin;
+use crate::sim_area::SimArea;
 use crate::sim_clock::SimClock;
 use sim_adapter::{SimError, Simulator, Snapshot};
 use std::collections::HashMap;
@@ -16,12 +17,19 @@ use transport::LogLimiter;
 /// Settings of the core.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoreConfig {
-    /// First byte of every virtual vehicle's TemporaryID; a received BSM
-    /// whose id starts with it is our own echo and is ignored.
+    /// First byte of every virtual vehicle's TemporaryID (within
+    /// [`j2735::VIRTUAL_ID_PREFIXES`]). A received BSM whose id lies in
+    /// that reserved range is a virtual vehicle's and is ignored.
     pub id_prefix: u8,
     /// A car not heard from for this long (simulation seconds) is taken
     /// out of the simulator.
     pub car_timeout_s: f64,
+    /// Cars in the simulation at most; further TemporaryIDs are dropped.
+    pub max_cars: usize,
+    /// The simulated area at start; it grows with every virtual vehicle seen.
+    pub area: SimArea,
+    /// A car is taken in only within this distance of the area, metres.
+    pub car_area_margin_m: f64,
 }
 
 impl Default for CoreConfig {
@@ -29,6 +37,9 @@ impl Default for CoreConfig {
         CoreConfig {
             id_prefix: 0x56,
             car_timeout_s: 2.0,
+            max_cars: 4,
+            area: SimArea::default(),
+            car_area_margin_m: 200.0,
         }
     }
 }
@@ -60,8 +71,13 @@ pub enum Intake {
     Applied([u8; 4]),
     /// Not a BSM we could decode.
     Undecodable,
-    /// One of our own virtual vehicles' BSMs coming back.
+    /// A BSM with a TemporaryID in the virtual vehicles' reserved range:
+    /// our own coming back, or another bridge's.
     OwnEcho,
+    /// A car placed outside the simulated area plus its margin.
+    OutsideArea,
+    /// A new car while `max_cars` are already in the simulation.
+    CarLimit,
     /// A BSM the simulator could not take (no position, bad values).
     Rejected,
 }
@@ -77,7 +93,12 @@ pub struct BridgeCore<S> {
     /// Cars by TemporaryID: when each was last heard, simulation seconds.
     cars: HashMap<[u8; 4], f64>,
     counters: CoreCounters,
+    area: SimArea,
     log: LogLimiter,
+    /// Cars joining and leaving: a flood of TemporaryIDs must not flood the log.
+    cars_log: LogLimiter,
+    admission_log: LogLimiter,
+    echo_log: LogLimiter,
 }
 
 impl<S: Simulator> BridgeCore<S> {
@@ -92,7 +113,11 @@ impl<S: Simulator> BridgeCore<S> {
             builder: BsmBuilder::new(origin, config.id_prefix),
             cars: HashMap::new(),
             counters: CoreCounters::default(),
+            area: config.area,
             log: LogLimiter::default(),
+            cars_log: LogLimiter::default(),
+            admission_log: LogLimiter::default(),
+            echo_log: LogLimiter::default(),
         }
     }
 
@@ -114,6 +139,16 @@ impl<S: Simulator> BridgeCore<S> {
     /// Counters so far.
     pub fn counters(&self) -> &CoreCounters {
         &self.counters
+    }
+
+    /// The simulated area so far (cars are taken in within its margin).
+    pub fn area(&self) -> &SimArea {
+        &self.area
+    }
+
+    /// Cars in the simulation now.
+    pub fn car_count(&self) -> usize {
+        self.cars.len()
     }
 
     /// One step at simulation time `time_s`: the received frames drive the
@@ -148,34 +183,84 @@ impl<S: Simulator> BridgeCore<S> {
                 return Intake::Undecodable;
             }
         };
-        if bsm.temporary_id[0] == self.config.id_prefix {
+        let id = bsm.temporary_id;
+        if j2735::is_virtual_id(id) {
             self.counters.inbound_own_echo += 1;
+            if !self.builder.assigned(id) {
+                // Not one of ours: another bridge's virtual vehicle, or a car
+                // configured into the reserved range, which never joins.
+                self.counters.inbound_unassigned_virtual += 1;
+                if let Some(held) = self.echo_log.allow(Instant::now()) {
+                    tracing::warn!(
+                        id = %hex_id(id),
+                        reserved = %j2735::virtual_id_range_text(),
+                        held_back = held,
+                        "dropped a BSM whose TemporaryID is in the virtual vehicles' reserved \
+                         range but was never assigned here (a car configured into it?)"
+                    );
+                }
+            }
             return Intake::OwnEcho;
         }
-        let applied = car_state(&bsm, &self.origin, &self.clock, now_s)
-            .map_err(|e| e.to_string())
-            .and_then(|state| {
-                self.sim
-                    .set_external(external_id(bsm.temporary_id), state)
-                    .map_err(|e| e.to_string())
-            });
+        let state = match car_state(&bsm, &self.origin, &self.clock, now_s) {
+            Ok(state) => state,
+            Err(error) => return self.reject(error.to_string()),
+        };
+        if let sim_adapter::ExternalPosition::Xy { x_m, y_m } = state.position {
+            if !self.area.contains(x_m, y_m, self.config.car_area_margin_m) {
+                self.counters.inbound_outside_area += 1;
+                if let Some(held) = self.admission_log.allow(Instant::now()) {
+                    tracing::warn!(
+                        car = %hex_id(id),
+                        x_m, y_m,
+                        area_m = ?self.area.bounds_m(),
+                        margin_m = self.config.car_area_margin_m,
+                        held_back = held,
+                        "dropped a car BSM placed outside the simulated area"
+                    );
+                }
+                return Intake::OutsideArea;
+            }
+        }
+        let known = self.cars.contains_key(&id);
+        if !known && self.cars.len() >= self.config.max_cars {
+            self.counters.inbound_car_limit += 1;
+            if let Some(held) = self.admission_log.allow(Instant::now()) {
+                tracing::warn!(
+                    car = %hex_id(id),
+                    max_cars = self.config.max_cars,
+                    held_back = held,
+                    "dropped a BSM of a new car: bsm.max_cars cars are in the simulation"
+                );
+            }
+            return Intake::CarLimit;
+        }
+        let applied = self
+            .sim
+            .set_external(external_id(id), state)
+            .map_err(|e| e.to_string());
         match applied {
             Ok(()) => {
                 self.counters.car_bsms_applied += 1;
-                if self.cars.insert(bsm.temporary_id, now_s).is_none() {
+                self.cars.insert(id, now_s);
+                if !known {
                     self.counters.cars_joined += 1;
-                    tracing::info!(car = %hex_id(bsm.temporary_id), "car joined the simulation");
+                    if let Some(held) = self.cars_log.allow(Instant::now()) {
+                        tracing::info!(car = %hex_id(id), held_back = held, "car joined the simulation");
+                    }
                 }
-                Intake::Applied(bsm.temporary_id)
+                Intake::Applied(id)
             }
-            Err(error) => {
-                self.counters.inbound_rejected += 1;
-                if let Some(held) = self.log.allow(Instant::now()) {
-                    tracing::warn!(%error, held_back = held, "car BSM not applied");
-                }
-                Intake::Rejected
-            }
+            Err(error) => self.reject(error),
         }
+    }
+
+    fn reject(&mut self, error: String) -> Intake {
+        self.counters.inbound_rejected += 1;
+        if let Some(held) = self.log.allow(Instant::now()) {
+            tracing::warn!(%error, held_back = held, "car BSM not applied");
+        }
+        Intake::Rejected
     }
 
     fn drop_silent_cars(&mut self, time_s: f64) {
@@ -191,7 +276,9 @@ impl<S: Simulator> BridgeCore<S> {
             // The simulator may already have dropped it at the route's end.
             let _ = self.sim.remove_external(external_id(id));
             self.counters.cars_left += 1;
-            tracing::info!(car = %hex_id(id), "car silent; taken out of the simulation");
+            if let Some(held) = self.cars_log.allow(Instant::now()) {
+                tracing::info!(car = %hex_id(id), held_back = held, "car silent; taken out of the simulation");
+            }
         }
     }
 
@@ -199,6 +286,7 @@ impl<S: Simulator> BridgeCore<S> {
     pub fn frames_of(&mut self, snapshot: &Snapshot) -> Vec<OutFrame> {
         let mut frames = Vec::with_capacity(snapshot.vehicles.len());
         for state in &snapshot.vehicles {
+            self.area.include(state.x_m, state.y_m);
             let (bsm, clamps) = self.builder.build(state, snapshot.time_s, &self.clock);
             if clamps.any() {
                 self.counters.vr_clamps += 1;

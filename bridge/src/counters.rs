@@ -19,8 +19,15 @@ pub struct CoreCounters {
     pub inbound_frames: u64,
     /// Received frames that were no BSM we could decode.
     pub inbound_undecodable: u64,
-    /// Received BSMs that were our own virtual vehicles' (echoes).
+    /// Received BSMs with a TemporaryID in the virtual vehicles' reserved
+    /// range (our own echoes, or another bridge's).
     pub inbound_own_echo: u64,
+    /// Of those, the ones with an id this bridge never assigned.
+    pub inbound_unassigned_virtual: u64,
+    /// Received car BSMs placed outside the simulated area plus its margin.
+    pub inbound_outside_area: u64,
+    /// Received BSMs of new cars while `bsm.max_cars` were in the simulation.
+    pub inbound_car_limit: u64,
     /// Received BSMs the simulator could not take.
     pub inbound_rejected: u64,
     /// Received BSMs that drove a car.
@@ -64,8 +71,17 @@ pub struct DroppedCounts {
     pub oversize: u64,
     /// UDP datagrams with no frame, plus frames that were no decodable BSM.
     pub undecodable: u64,
-    /// Our own BSMs coming back.
+    /// BSMs in the virtual vehicles' id range (our own coming back).
     pub own_echo: u64,
+    /// Of those, ids this bridge never assigned.
+    pub unassigned_virtual: u64,
+    /// Car BSMs placed outside the simulated area plus its margin.
+    pub outside_area: u64,
+    /// BSMs of new cars while `bsm.max_cars` cars were in.
+    pub car_limit: u64,
+    /// Datagrams and MQTT messages left over after a step's intake cap
+    /// (`listen.max_datagrams_per_step`), oldest first.
+    pub intake_overflow: u64,
     /// BSMs the simulator could not take.
     pub rejected: u64,
     /// Received frames dropped because newer ones filled the inbound queue.
@@ -120,8 +136,12 @@ pub struct BridgeStats {
     pub core: CoreCounters,
     /// Records written to the recording, when recording.
     pub recorded: Option<u64>,
-    /// Why the loop ended: `duration`, `ctrl-c`.
+    /// Cars in the simulation at the end.
+    pub cars_now: usize,
+    /// Why the loop ended: `duration`, `ctrl-c` or `error`.
     pub stopped_by: String,
+    /// The error that stopped the run, when one did.
+    pub error: Option<String>,
 }
 
 impl BridgeStats {
@@ -131,8 +151,10 @@ impl BridgeStats {
         format!(
             "bridge stopped ({}) at sim time {:.1} s after {} steps ({} late, {} skipped)\n  \
              sent: {} UDP datagrams to {} address(es), {} MQTT messages\n  \
-             received: {} UDP datagrams ({} frames), {} MQTT messages; {} car BSMs applied\n  \
-             dropped: stranger {}, oversize {}, undecodable {}, own echo {}, rejected {}, overflow {}",
+             received: {} UDP datagrams ({} frames), {} MQTT messages; {} car BSMs applied, \
+             {} car(s) joined\n  \
+             dropped: stranger {}, oversize {}, undecodable {}, own echo {} ({} never assigned here), \
+             outside area {}, car limit {}, rejected {}, overflow {}, intake cap {}",
             self.stopped_by,
             self.sim_time_s,
             self.steps,
@@ -145,12 +167,17 @@ impl BridgeStats {
             self.received.udp_frames,
             self.received.mqtt_messages,
             self.received.car_bsms_applied,
+            self.core.cars_joined,
             self.dropped.stranger,
             self.dropped.oversize,
             self.dropped.undecodable,
             self.dropped.own_echo,
+            self.dropped.unassigned_virtual,
+            self.dropped.outside_area,
+            self.dropped.car_limit,
             self.dropped.rejected,
             self.dropped.inbound_overflow,
+            self.dropped.intake_overflow,
         )
     }
 }

@@ -24,6 +24,15 @@ pub enum BridgeError {
     /// The simulator refused a step.
     #[error("simulator: {0}")]
     Simulator(sim_adapter::SimError),
+    /// The simulator's backend process or connection is gone (SUMO killed,
+    /// crashed or closed TraCI): the run cannot go on.
+    #[error("the simulator backend {backend} died: {cause}")]
+    SimulatorDied {
+        /// Which backend: `SUMO`.
+        backend: String,
+        /// What was seen: the exit status, a closed connection.
+        cause: String,
+    },
     /// A transport could not be set up.
     #[error("transport: {0}")]
     Transport(transport::TransportError),
@@ -39,7 +48,7 @@ pub enum BridgeError {
 
 impl From<sim_adapter::SimError> for BridgeError {
     fn from(e: sim_adapter::SimError) -> Self {
-        BridgeError::Simulator(e)
+        BridgeError::of_step(e)
     }
 }
 
@@ -50,6 +59,23 @@ impl From<transport::TransportError> for BridgeError {
 }
 
 impl BridgeError {
+    /// A failed simulator step as the bridge reports it: the SUMO adapter
+    /// passes a failing backend as an invalid input named `sumo` (the
+    /// `Simulator` trait has no variant for it), which is a dead backend,
+    /// not bad input.
+    pub fn of_step(error: sim_adapter::SimError) -> BridgeError {
+        match error {
+            sim_adapter::SimError::InvalidInput {
+                field: "sumo",
+                reason,
+            } => BridgeError::SimulatorDied {
+                backend: "SUMO".into(),
+                cause: reason,
+            },
+            other => BridgeError::Simulator(other),
+        }
+    }
+
     pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BridgeError {
         let what = what.into();
         move |error| BridgeError::Io { what, error }

@@ -28,6 +28,7 @@ mod pacer;
 mod recorder;
 mod setup;
 mod shell;
+mod sim_area;
 mod sim_clock;
 pub mod sumo_grid;
 
@@ -35,7 +36,8 @@ pub use bsm_builder::{temporary_id, vr_tag_of, BsmBuilder};
 pub use car_intake::{car_state, external_id, hex_id, IntakeError};
 pub use config::{
     parse_udp_url, BridgeConfig, BsmConfig, ClockConfig, IfmConfig, ListenConfig, MqttConfig,
-    ObuConfig, OriginConfig, Overrides, SimKind, SimulatorConfig,
+    ObuConfig, OriginConfig, Overrides, SimKind, SimulatorConfig, MAX_CARS, MAX_DATAGRAMS_PER_STEP,
+    MAX_DATAGRAM_BYTES, TX_CHANNELS,
 };
 pub use core::{BridgeCore, CoreConfig, Intake, OutFrame, StepOutput};
 pub use counters::{
@@ -46,5 +48,6 @@ pub use geodesy::{LocalOrigin, Wgs84};
 pub use pacer::{Pacer, Tick};
 pub use recorder::Recorder;
 pub use setup::{origin, simulator, virtual_epoch_unix_ms, SimSetup};
-pub use shell::{run, write_stats};
+pub use shell::{run, write_stats, RunOutcome};
+pub use sim_area::SimArea;
 pub use sim_clock::SimClock;

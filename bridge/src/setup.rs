@@ -3,6 +3,7 @@
 use crate::config::{BridgeConfig, SimKind};
 use crate::error::BridgeError;
 use crate::geodesy::{LocalOrigin, Wgs84};
+use crate::sim_area::SimArea;
 use crate::sumo_grid::{calibrate, Projected};
 use sim_adapter::sumo::{SumoConfig, SumoSimulator};
 use sim_adapter::{trajectory, Corridor, RunConfig, Scenario, Simulator};
@@ -16,21 +17,38 @@ pub struct SimSetup {
     pub step_s: f64,
     /// The tangent plane's origin: the config's, or a geo-referenced SUMO's own.
     pub origin: LocalOrigin,
+    /// The simulated area as known at start: the scenario's polylines, the
+    /// trajectories' samples; for SUMO the origin only (the bridge grows it
+    /// with every vehicle seen).
+    pub area: SimArea,
 }
 
 /// The simulator the config asks for, its step and its local origin.
 pub fn simulator(config: &BridgeConfig) -> Result<SimSetup, BridgeError> {
     let s = &config.simulator;
     let mut origin = self::origin(config);
+    let mut area = SimArea::default();
     let mut sim: Box<dyn Simulator> = match s.kind {
         SimKind::Builtin => {
             let corridor = corridor(config)?;
-            let step_s = config.clock.step_s.unwrap_or(corridor.scenario().step_s);
+            let scenario = corridor.scenario();
+            let step_s = config.clock.step_s.unwrap_or(scenario.step_s);
+            let area = SimArea::around(
+                scenario
+                    .route
+                    .points
+                    .iter()
+                    .chain(scenario.streams.iter().flat_map(|stream| {
+                        stream.approach_points.iter().chain(&stream.exit_points)
+                    }))
+                    .map(|p| (p[0], p[1])),
+            );
             let sim = warmed_up(Box::new(corridor), s.warmup_s)?;
             return Ok(SimSetup {
                 sim,
                 step_s,
                 origin,
+                area,
             });
         }
         SimKind::Sumo => {
@@ -51,6 +69,12 @@ pub fn simulator(config: &BridgeConfig) -> Result<SimSetup, BridgeError> {
             })?;
             let tracks = trajectory::load(path)
                 .map_err(|e| BridgeError::Scenario(format!("{}: {e}", path.display())))?;
+            area = SimArea::around(
+                tracks
+                    .tracks()
+                    .values()
+                    .flat_map(|t| t.samples.iter().map(|s| (s.x_m, s.y_m))),
+            );
             Box::new(trajectory::TrajectoryPlayback::new(tracks))
         }
     };
@@ -61,6 +85,7 @@ pub fn simulator(config: &BridgeConfig) -> Result<SimSetup, BridgeError> {
         sim,
         step_s: step_s_or_default(config),
         origin,
+        area,
     })
 }
 

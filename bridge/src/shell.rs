@@ -183,17 +183,61 @@ async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide,
     })
 }
 
-/// Runs the bridge until its duration is over or `stop` completes (Ctrl-C),
-/// writes `stats_json` when configured, and returns the counters.
+/// How a run ended: its counters, whatever happened, and the error that
+/// stopped it, if one did.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// The counters (also written to `stats_json` when configured).
+    pub stats: BridgeStats,
+    /// Why the run stopped early: set-up failed, or the simulator died.
+    pub result: Result<(), BridgeError>,
+}
+
+/// Runs the bridge until its duration is over, `stop` completes (Ctrl-C) or
+/// a fault stops it. Every way out gathers the counters and writes
+/// `stats_json` when configured (`stopped_by` = `error` and the message in
+/// `error` after a fault).
 pub async fn run(
     config: BridgeConfig,
     stop: impl Future<Output = ()> + Send + 'static,
-) -> Result<BridgeStats, BridgeError> {
+) -> RunOutcome {
+    let mut stats = BridgeStats {
+        clock: if config.clock.virtual_clock {
+            "virtual"
+        } else {
+            "wall"
+        }
+        .into(),
+        ..Default::default()
+    };
+    let mut result = run_until_stopped(&config, stop, &mut stats).await;
+    if let Err(error) = &result {
+        stats.stopped_by = "error".into();
+        stats.error = Some(error.to_string());
+    }
+    if let Some(path) = &config.stats_json {
+        if let Err(error) = write_stats(path, &stats) {
+            match result {
+                Ok(()) => result = Err(error),
+                Err(_) => tracing::error!(%error, "counters not written"),
+            }
+        }
+    }
+    RunOutcome { stats, result }
+}
+
+async fn run_until_stopped(
+    config: &BridgeConfig,
+    stop: impl Future<Output = ()> + Send + 'static,
+    stats: &mut BridgeStats,
+) -> Result<(), BridgeError> {
+    let config = config.clone();
     config.check()?;
     let setup::SimSetup {
         sim,
         step_s,
         origin,
+        area,
     } = setup::simulator(&config)?;
     let live_start_s = sim.time_s();
     let virtual_clock = config.clock.virtual_clock;
@@ -204,6 +248,11 @@ pub async fn run(
         .listen
         .as_ref()
         .map_or(2048, |l| l.max_datagram_bytes);
+    // Received datagrams / messages taken in per step at most.
+    let intake_per_step = config
+        .listen
+        .as_ref()
+        .map_or(64, |l| l.max_datagrams_per_step);
     let mut mqtt = match &config.mqtt {
         Some(m) => Some(open_mqtt(m, max_payload).await?),
         None => None,
@@ -225,10 +274,6 @@ pub async fn run(
         let _ = stop_tx.send(true);
     });
 
-    let mut stats = BridgeStats {
-        clock: if virtual_clock { "virtual" } else { "wall" }.into(),
-        ..Default::default()
-    };
     for (to, _) in &output.obus {
         stats.sent.udp.entry(to.to_string()).or_insert(0);
     }
@@ -247,6 +292,9 @@ pub async fn run(
     let core_config = CoreConfig {
         id_prefix: config.bsm.id_prefix,
         car_timeout_s: config.bsm.car_timeout_s,
+        max_cars: config.bsm.max_cars,
+        area,
+        car_area_margin_m: config.bsm.car_area_margin_m,
     };
     let mut core = BridgeCore::new(sim, clock, origin, core_config);
     let mut virtual_index: u64 = 0;
@@ -260,9 +308,9 @@ pub async fn run(
         "bridge running"
     );
 
-    stats.stopped_by = loop {
+    let ended: Result<String, BridgeError> = loop {
         if *stop_rx.borrow() {
-            break "ctrl-c".into();
+            break Ok("ctrl-c".into());
         }
         let time_s = if virtual_clock {
             let i = virtual_index;
@@ -272,7 +320,7 @@ pub async fn run(
             let due = wall_start + Duration::from_secs_f64(pacer.next_due_s());
             tokio::select! {
                 _ = tokio::time::sleep_until(due) => {}
-                _ = stop_rx.changed() => break "ctrl-c".into(),
+                _ = stop_rx.changed() => break Ok("ctrl-c".into()),
             }
             let tick = pacer.take(wall_start.elapsed().as_secs_f64());
             if tick.late_s > 0.0 {
@@ -292,7 +340,7 @@ pub async fn run(
             live_start_s + tick.index as f64 * step_s
         };
         if end_s.is_some_and(|end| time_s > end + 1e-9) {
-            break "duration".into();
+            break Ok("duration".into());
         }
 
         // Received records carry the arrival time: UTC now on the wall
@@ -302,9 +350,13 @@ pub async fn run(
         } else {
             now_utc_ms() * 1000
         };
+        // A bounded intake per step, the newest first to go in: a flood of
+        // datagrams costs the step a fixed amount at most.
         let mut inbound: Vec<Vec<u8>> = Vec::new();
         if let Some(input) = &input {
-            while let Some(item) = input.queue.try_pop() {
+            let (items, dropped) = input.queue.take_newest(intake_per_step);
+            stats.dropped.intake_overflow += dropped as u64;
+            for item in items {
                 if let Some(r) = recorder.as_mut() {
                     r.write(
                         &Record::rx(now_us, Transport::Udp, item.local, item.from, item.raw),
@@ -315,7 +367,10 @@ pub async fn run(
             }
         }
         if let Some(m) = mqtt.as_mut() {
-            while let Some((_topic, payload)) = m.link.try_recv() {
+            let (messages, dropped) = m.link.take_newest(intake_per_step);
+            stats.dropped.intake_overflow += dropped as u64;
+            stats.received.mqtt_messages += dropped as u64;
+            for (_topic, payload) in messages {
                 stats.received.mqtt_messages += 1;
                 if let Some(r) = recorder.as_mut() {
                     let local = SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0));
@@ -332,13 +387,16 @@ pub async fn run(
             }
         }
 
-        let out = core.step(time_s, &inbound)?;
+        let out = match core.step(time_s, &inbound) {
+            Ok(out) => out,
+            Err(error) => break Err(BridgeError::of_step(error)),
+        };
         send(
             &out,
             &output,
             mqtt.as_ref(),
             recorder.as_mut(),
-            &mut stats,
+            stats,
             &mut send_log,
         )
         .await;
@@ -377,8 +435,12 @@ pub async fn run(
         stats.dropped.inbound_overflow = input.queue.dropped();
     }
     stats.received.car_bsms_applied = stats.core.car_bsms_applied;
+    stats.cars_now = core.car_count();
     stats.dropped.undecodable += stats.core.inbound_undecodable;
     stats.dropped.own_echo = stats.core.inbound_own_echo;
+    stats.dropped.unassigned_virtual = stats.core.inbound_unassigned_virtual;
+    stats.dropped.outside_area = stats.core.inbound_outside_area;
+    stats.dropped.car_limit = stats.core.inbound_car_limit;
     stats.dropped.rejected = stats.core.inbound_rejected;
     if let Some(m) = &mqtt {
         let c = m.link.counters();
@@ -396,10 +458,8 @@ pub async fn run(
         stats.recorded = Some(r.written());
         r.finish()?;
     }
-    if let Some(path) = &config.stats_json {
-        write_stats(path, &stats)?;
-    }
-    Ok(stats)
+    stats.stopped_by = ended?;
+    Ok(())
 }
 
 /// Sends one step's BSMs on every transport, recording each.

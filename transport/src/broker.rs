@@ -24,13 +24,25 @@ impl EmbeddedBroker {
     /// Starts a broker listening on `bind` (port 0 = a free port, found by
     /// binding it first) and waits until it accepts connections.
     pub fn start(bind: SocketAddr) -> Result<EmbeddedBroker, TransportError> {
-        let addr = if bind.port() == 0 {
-            // rumqttd does not report the port it bound, so pick one here.
-            let probe = TcpListener::bind(bind)?;
-            probe.local_addr()?
-        } else {
-            bind
-        };
+        // rumqttd binds on a thread of its own and only logs a failure
+        // there, while a readiness probe would happily connect to whoever
+        // holds the port: so bind here first. A port taken is said at once.
+        // (rumqttd does not report the port it bound, so port 0 is picked
+        // here too.)
+        let probe = TcpListener::bind(bind).map_err(|error| TransportError::Broker {
+            addr: bind,
+            reason: if error.kind() == std::io::ErrorKind::AddrInUse {
+                format!(
+                    "port {} is already in use (another MQTT broker? connect to it with \
+                     mqtt://HOST:PORT instead of `embedded`, or listen elsewhere)",
+                    bind.port()
+                )
+            } else {
+                format!("cannot listen: {error}")
+            },
+        })?;
+        let addr = probe.local_addr()?;
+        drop(probe);
         let config = config_for(addr);
         std::thread::Builder::new()
             .name("mqtt-broker".into())
@@ -125,6 +137,21 @@ fn config_for(addr: SocketAddr) -> rumqttd::Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_port_taken_is_said_at_once() {
+        let holder = TcpListener::bind("127.0.0.1:0").unwrap();
+        let taken = holder.local_addr().unwrap();
+        let start = Instant::now();
+        let error = EmbeddedBroker::start(taken).unwrap_err().to_string();
+        assert!(
+            start.elapsed() < Duration::from_secs(1),
+            "{:?}",
+            start.elapsed()
+        );
+        assert!(error.contains("already in use"), "{error}");
+        assert!(error.contains(&taken.port().to_string()), "{error}");
+    }
 
     #[test]
     fn the_embedded_broker_accepts_connections_with_nodelay() {

@@ -72,6 +72,17 @@ impl<T> LatestQueue<T> {
         }
     }
 
+    /// Takes everything waiting, keeping the newest `max` items (oldest
+    /// first) and dropping the rest; returns the kept items and how many
+    /// were dropped. A consumer with a bounded budget per round (the
+    /// bridge's 10 Hz step) takes its intake so, whatever a flood queued.
+    pub fn take_newest(&self, max: usize) -> (Vec<T>, usize) {
+        let mut items = self.lock();
+        let dropped = items.len().saturating_sub(max);
+        items.drain(..dropped);
+        (items.drain(..).collect(), dropped)
+    }
+
     /// Drops every queued item (e.g. on disconnect: never replay a backlog);
     /// returns how many.
     pub fn clear(&self) -> usize {
@@ -117,6 +128,18 @@ mod tests {
         assert_eq!(q.try_pop(), Some(2));
         assert_eq!(q.try_pop(), Some(3));
         assert_eq!(q.try_pop(), None);
+    }
+
+    #[test]
+    fn take_newest_keeps_the_newest_and_counts_the_rest() {
+        let q = LatestQueue::new(10);
+        for i in 0..5 {
+            q.push(i);
+        }
+        assert_eq!(q.take_newest(2), (vec![3, 4], 3));
+        assert!(q.is_empty());
+        q.push(9);
+        assert_eq!(q.take_newest(2), (vec![9], 0));
     }
 
     #[tokio::test]

@@ -14,6 +14,7 @@
 
 use crate::error::TransportError;
 use crate::latest_queue::LatestQueue;
+use crate::log_limit::LogLimiter;
 use crate::mqtt_url::{MqttScheme, MqttUrl};
 use rumqttc::{AsyncClient, ConnectionError, Event, EventLoop, Packet, QoS, TlsError};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -76,6 +77,9 @@ pub struct MqttCounters {
 }
 
 type Message = (String, Vec<u8>);
+
+/// While the broker is gone, one "retrying" line per this period at most.
+const RETRY_LOG_PERIOD: Duration = Duration::from_secs(5);
 
 #[derive(Debug, Default)]
 struct Counts {
@@ -253,6 +257,12 @@ impl MqttLink {
         self.shared.inbox.try_pop()
     }
 
+    /// Every message received so far, keeping the newest `max` (oldest
+    /// first); returns them and how many older ones were dropped.
+    pub fn take_newest(&mut self, max: usize) -> (Vec<(String, Vec<u8>)>, usize) {
+        self.shared.inbox.take_newest(max)
+    }
+
     /// Whether the broker connection is up right now.
     pub fn is_connected(&self) -> bool {
         self.shared.connected.load(Ordering::Acquire)
@@ -295,12 +305,22 @@ async fn drive(
     options: MqttOptions,
 ) {
     let mut backoff = options.min_backoff;
+    // While the connection is down: since when, and attempts that failed.
+    let mut outage: Option<(Instant, u64)> = None;
+    let mut retry_log = LogLimiter::new(RETRY_LOG_PERIOD, 1);
     loop {
         match eventloop.poll().await {
             Ok(Event::Incoming(Packet::ConnAck(_))) => {
                 backoff = options.min_backoff;
                 shared.connected.store(true, Ordering::Release);
                 shared.counts.connects.fetch_add(1, Ordering::AcqRel);
+                if let Some((since, attempts)) = outage.take() {
+                    tracing::info!(
+                        down_s = since.elapsed().as_secs_f64(),
+                        failed_attempts = attempts,
+                        "MQTT connection back"
+                    );
+                }
                 // Clean session: subscriptions are gone after a reconnect.
                 // Subscribe from a task so this loop keeps draining.
                 let client = client.clone();
@@ -337,8 +357,22 @@ async fn drive(
                 shared.counts.cleared.fetch_add(cleared, Ordering::Relaxed);
                 if was_connected {
                     shared.counts.disconnects.fetch_add(1, Ordering::Relaxed);
+                    outage = Some((Instant::now(), 0));
                     tracing::warn!(%error, "MQTT connection lost; reconnecting");
+                } else if let Some((since, attempts)) = outage.as_mut() {
+                    *attempts += 1;
+                    if let Some(held) = retry_log.allow(Instant::now()) {
+                        tracing::warn!(
+                            %error,
+                            attempt = *attempts,
+                            down_s = since.elapsed().as_secs_f64(),
+                            next_in = ?backoff,
+                            held_back = held,
+                            "MQTT broker still unreachable; retrying"
+                        );
+                    }
                 } else {
+                    // Before the first connection: `connect` reports it.
                     tracing::debug!(%error, ?backoff, "MQTT connect attempt failed");
                 }
                 if let Ok(mut last) = shared.last_error.lock() {
