@@ -141,3 +141,114 @@ fn ctrl_c_stops_cleanly_with_a_summary_and_counters() {
     assert!(s["steps"].as_u64().unwrap() >= 5);
     assert!(log_of("ctrlc.log").contains("bridge stopped (ctrl-c)"));
 }
+
+/// `vrbridge bridge ARGS` that must fail at start: its stderr.
+fn refused(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("bridge")
+        .args(args)
+        .args(["--virtual-clock", "--duration", "0"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{args:?} was accepted: {err}");
+    err
+}
+
+/// Config values outside their documented ranges are errors naming the
+/// field and the file (they were sent as they were).
+#[test]
+fn out_of_range_config_values_are_refused_naming_field_and_file() {
+    for (name, toml, field, hint) in [
+        ("priority", "[ifm]\npriority = 9\n", "ifm.priority", "0..=7"),
+        (
+            "tx-mode",
+            "[ifm]\ntx_mode = \"BOGUS\"\n",
+            "ifm.tx_mode",
+            "CONT or ALT",
+        ),
+        ("psid", "[ifm]\npsid = \"not-a-psid\"\n", "ifm.psid", "hex"),
+        (
+            "channel",
+            "[ifm]\ntx_channel = 9999\n",
+            "ifm.tx_channel",
+            "172..=184",
+        ),
+        (
+            "datagram",
+            "[listen]\naddr = \"127.0.0.1:0\"\nmax_datagram_bytes = 0\n",
+            "listen.max_datagram_bytes",
+            "1..=65507",
+        ),
+        (
+            "per-step",
+            "[listen]\naddr = \"127.0.0.1:0\"\nmax_datagrams_per_step = 0\n",
+            "listen.max_datagrams_per_step",
+            "1..=",
+        ),
+        ("max-cars", "[bsm]\nmax_cars = 0\n", "bsm.max_cars", "1..="),
+        (
+            "margin",
+            "[bsm]\ncar_area_margin_m = -1.0\n",
+            "bsm.car_area_margin_m",
+            ">= 0",
+        ),
+        (
+            "obu-port",
+            "[[obu]]\nto = \"127.0.0.1:0\"\n",
+            "obu.to",
+            "port 0",
+        ),
+        ("record", "record = \"x.txt\"\n", "record", ".pcapng"),
+    ] {
+        let config = write_config(&format!("range-{name}.toml"), toml);
+        let err = refused(&["--config", config.to_str().unwrap()]);
+        assert!(err.contains(field), "{name}: {err}");
+        assert!(err.contains(hint), "{name}: {err}");
+        assert!(err.contains(config.to_str().unwrap()), "{name}: {err}");
+    }
+}
+
+/// The same checks hold for values given on the command line.
+#[test]
+fn out_of_range_flags_are_refused_naming_the_flag() {
+    let err = refused(&["--obu", "udp://127.0.0.1:0"]);
+    assert!(err.contains("--obu") && err.contains("port 0"), "{err}");
+    let err = refused(&["--obu", "udp://0.0.0.0:1516"]);
+    assert!(
+        err.contains("--obu") && err.contains("no destination"),
+        "{err}"
+    );
+    let record = temp_path("x.txt");
+    let err = refused(&["--record", record.to_str().unwrap()]);
+    assert!(err.contains("--record") && err.contains(".pcapng"), "{err}");
+    assert!(
+        !record.exists(),
+        "nothing was written to {}",
+        record.display()
+    );
+    let err = refused(&["--allow", "127.0.0.1"]);
+    assert!(err.contains("--allow") && err.contains("--listen"), "{err}");
+}
+
+/// A car's TemporaryID of five bytes is refused, not cut to four.
+#[test]
+fn a_five_byte_temporary_id_is_refused() {
+    let text = include_str!("../vehicle/examples/mcity.toml").replace(
+        "temporary_id = [67, 65, 82, 1]",
+        "temporary_id = [67, 65, 82, 1, 9]",
+    );
+    let config = write_config("five-byte-id.toml", &text);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["vehicle", "--config", config.to_str().unwrap()])
+        .args(["--duration", "0"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("control.temporary_id") && err.contains("4 bytes"),
+        "{err}"
+    );
+    assert!(err.contains(config.to_str().unwrap()), "{err}");
+}

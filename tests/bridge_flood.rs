@@ -69,7 +69,9 @@ fn a_burst_of_distinct_ids_is_bounded_and_the_loop_stays_on_time() {
         .into_iter()
         .enumerate()
     {
-        socket.send_to(&bsm(10_000 + k as u32, lat, lon), to).unwrap();
+        socket
+            .send_to(&bsm(10_000 + k as u32, lat, lon), to)
+            .unwrap();
     }
     std::thread::sleep(Duration::from_millis(300));
     // The burst: every id on the road.
@@ -87,7 +89,7 @@ fn a_burst_of_distinct_ids_is_bounded_and_the_loop_stays_on_time() {
     let s = stats(&stats_path);
     let d = &s["dropped"];
     let joined = s["core"]["cars_joined"].as_u64().unwrap();
-    assert!(joined >= 1 && joined <= 4, "{joined} cars joined: {s:#}");
+    assert!((1..=4).contains(&joined), "{joined} cars joined: {s:#}");
     assert!(s["cars_now"].as_u64().unwrap() <= 4, "{s:#}");
     assert_eq!(d["outside_area"], 3, "{s:#}");
     let received = s["received"]["udp_datagrams"].as_u64().unwrap();

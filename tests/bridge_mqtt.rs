@@ -210,6 +210,52 @@ async fn mosquitto_killed_and_restarted_mid_run() {
     assert!(m["dropped_disconnected"].as_u64().unwrap() > 0, "{s:#}");
     assert!(s["sent"]["mqtt"].as_u64().unwrap() > 0, "{s:#}");
     assert_eq!(s["stopped_by"], "duration");
+    // The outage is in the log: lost, retrying while down, back.
+    let log = log_of("mqtt-mosquitto.log");
+    let at = |what: &str| {
+        log.find(what)
+            .unwrap_or_else(|| panic!("no `{what}` in the log:\n{log}"))
+    };
+    let (lost, retrying, back) = (
+        at("MQTT connection lost"),
+        at("MQTT broker still unreachable; retrying"),
+        at("MQTT connection back"),
+    );
+    assert!(lost < retrying && retrying < back, "{log}");
+}
+
+/// The embedded broker's port taken by another listener: the bridge says so
+/// at once (it said "broker up", then timed out after 5 s connecting to
+/// whatever held the port).
+#[test]
+fn embedded_broker_port_taken_is_said_at_once() {
+    let holder = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = holder.local_addr().unwrap().port();
+    let stats_path = temp_path("mqtt-port-taken-stats.json");
+    let config = write_config(
+        "mqtt-port-taken.toml",
+        &format!("[mqtt]\nbroker = \"embedded\"\nembedded_listen = \"127.0.0.1:{port}\"\n"),
+    );
+    let started = Instant::now();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["bridge", "--config", config.to_str().unwrap()])
+        .args(["--virtual-clock", "--duration", "5"])
+        .arg("--stats-json")
+        .arg(&stats_path)
+        .output()
+        .unwrap();
+    let took = started.elapsed();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("port {port} is already in use")),
+        "{err}"
+    );
+    assert!(!err.contains("broker up"), "{err}");
+    assert!(took < Duration::from_secs(3), "took {took:?}: {err}");
+    let s = stats(&stats_path);
+    assert_eq!(s["stopped_by"], "error", "{s:#}");
+    drop(holder);
 }
 
 /// The bridge's first BSMs carry the time they are sent, even when its

@@ -108,3 +108,72 @@ fn trajectory_without_a_file_is_a_clear_error() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--trajectory FILE"));
 }
+
+/// The bridge's child processes (SUMO), from /proc.
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for task in tasks.flatten() {
+            let text = std::fs::read_to_string(task.path().join("children")).unwrap_or_default();
+            out.extend(
+                text.split_whitespace()
+                    .filter_map(|p| p.parse::<u32>().ok()),
+            );
+        }
+    }
+    out
+}
+
+/// SUMO killed mid-run: the bridge stops with a clear error naming the dead
+/// backend, exits non-zero, and still prints its summary and writes its
+/// counters (it once wrote neither and said "invalid external input `sumo`").
+#[test]
+fn a_killed_sumo_stops_the_bridge_with_a_clear_error_and_its_counters() {
+    let (socket, addr) = receiver();
+    let obu = format!("udp://{addr}");
+    let stats_path = bridge_support::temp_path("sims-sumo-killed-stats.json");
+    let child = spawn_bridge(
+        &[
+            "--sim",
+            "sumo",
+            "--obu",
+            &obu,
+            "--duration",
+            "60",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        "sims-sumo-killed.log",
+    );
+    // Running: BSMs arrive.
+    socket
+        .set_read_timeout(Some(Duration::from_secs(60)))
+        .unwrap();
+    let mut buf = [0u8; 2048];
+    socket
+        .recv_from(&mut buf)
+        .expect("the bridge sends SUMO's vehicles");
+    let sumo = children_of(child.id());
+    assert!(!sumo.is_empty(), "no SUMO child of the bridge");
+    for pid in &sumo {
+        assert!(std::process::Command::new("kill")
+            .args(["-KILL", &pid.to_string()])
+            .status()
+            .unwrap()
+            .success());
+    }
+    let status = wait(child, Duration::from_secs(30), "sims-sumo-killed.log");
+    let log = bridge_support::log_of("sims-sumo-killed.log");
+    assert!(!status.success(), "{log}");
+    assert!(log.contains("simulator backend SUMO died"), "{log}");
+    assert!(!log.contains("invalid external input"), "{log}");
+    assert!(log.contains("bridge stopped (error)"), "{log}");
+    let s = bridge_support::stats(&stats_path);
+    assert_eq!(s["stopped_by"], "error", "{s:#}");
+    assert!(s["error"].as_str().unwrap().contains("SUMO died"), "{s:#}");
+    assert!(s["steps"].as_u64().unwrap() > 0, "{s:#}");
+    assert!(
+        s["sent"]["udp"][addr.to_string()].as_u64().unwrap() > 0,
+        "{s:#}"
+    );
+}
