@@ -82,8 +82,8 @@ impl Default for CarSection {
     }
 }
 
-/// The bridge's virtual vehicles' TemporaryIDs start with this byte; the
-/// car's must not, or the bridge takes its BSMs for its own echo.
+/// The bridge's virtual vehicles' TemporaryIDs start with this byte (within the
+/// reserved range [`j2735::VIRTUAL_ID_PREFIXES`], which the car's must not be in).
 pub const VIRTUAL_ID_PREFIX: u8 = 0x56;
 
 impl Default for BenchConfig {
@@ -143,8 +143,9 @@ impl BenchConfig {
             "control_cycles_per_step must be within 1..=100"
         );
         anyhow::ensure!(
-            self.control.temporary_id[0] != VIRTUAL_ID_PREFIX,
-            "control.temporary_id must not start with 0x{VIRTUAL_ID_PREFIX:02X} (the virtual vehicles' prefix)"
+            !j2735::is_virtual_id(self.control.temporary_id),
+            "control.temporary_id must not lie in {}, the range reserved for the virtual vehicles",
+            j2735::virtual_id_range_text()
         );
         self.safety.check().map_err(|e| anyhow::anyhow!(e))?;
         self.control
@@ -169,6 +170,8 @@ mod tests {
     #[test]
     fn a_car_id_with_the_virtual_prefix_is_refused() {
         let e = BenchConfig::parse("[control]\ntemporary_id = [0x56, 1, 2, 3]\n").unwrap_err();
-        assert!(e.to_string().contains("0x56"), "{e}");
+        assert!(e.to_string().contains("0x56000000"), "{e}");
+        let e = BenchConfig::parse("[control]\ntemporary_id = [0x59, 1, 2, 3]\n").unwrap_err();
+        assert!(e.to_string().contains("0x59FFFFFF"), "{e}");
     }
 }
