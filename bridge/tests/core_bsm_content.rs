@@ -205,3 +205,57 @@ fn garbage_and_echoes_are_counted_not_applied() {
     );
     assert!(core.simulator().externals.is_empty());
 }
+
+fn car_frame(id: [u8; 4], latitude_deg: f64, longitude_deg: f64) -> Vec<u8> {
+    j2735::Bsm {
+        temporary_id: id,
+        latitude_deg: Some(latitude_deg),
+        longitude_deg: Some(longitude_deg),
+        speed_mps: Some(5.0),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+#[test]
+fn cars_are_bounded_in_number_and_to_the_simulated_area() {
+    let mut core = core();
+    core.step(1.0, &[]).unwrap();
+    let now = core.simulator().time_s();
+    // Far from every vehicle and the origin, and at the pole.
+    let far = origin().to_wgs84(5_000.0, 0.0);
+    let pole = car_frame([0xC0, 0, 0, 99], 90.0, 0.0);
+    let far = car_frame([0xC0, 0, 0, 98], far.latitude_deg, far.longitude_deg);
+    assert_eq!(core.take_in(&pole, now), Intake::OutsideArea);
+    assert_eq!(core.take_in(&far, now), Intake::OutsideArea);
+    // Four cars on the road join, the fifth is refused, a known one is taken.
+    let road = origin().to_wgs84(50.0, 0.0);
+    for k in 0..4u8 {
+        let frame = car_frame([0xC0, 0, 0, k], road.latitude_deg, road.longitude_deg);
+        assert_eq!(core.take_in(&frame, now), Intake::Applied([0xC0, 0, 0, k]));
+    }
+    let fifth = car_frame([0xC0, 0, 0, 4], road.latitude_deg, road.longitude_deg);
+    assert_eq!(core.take_in(&fifth, now), Intake::CarLimit);
+    let again = car_frame([0xC0, 0, 0, 0], road.latitude_deg, road.longitude_deg);
+    assert!(matches!(core.take_in(&again, now), Intake::Applied(_)));
+    let c = core.counters();
+    assert_eq!(
+        (c.inbound_outside_area, c.inbound_car_limit, c.cars_joined),
+        (2, 1, 4)
+    );
+    assert_eq!(core.car_count(), 4);
+}
+
+#[test]
+fn only_ids_never_assigned_here_count_as_unassigned_virtual() {
+    let mut core = core();
+    let out = core.step(1.0, &[]).unwrap();
+    let now = core.simulator().time_s();
+    let road = origin().to_wgs84(50.0, 0.0);
+    assert_eq!(core.take_in(&out.frames[0].frame, now), Intake::OwnEcho);
+    let other_bridge = car_frame([0x57, 0, 0, 1], road.latitude_deg, road.longitude_deg);
+    assert_eq!(core.take_in(&other_bridge, now), Intake::OwnEcho);
+    let c = core.counters();
+    assert_eq!((c.inbound_own_echo, c.inbound_unassigned_virtual), (2, 1));
+}
