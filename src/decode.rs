@@ -53,12 +53,6 @@ pub struct DecodeArgs {
     input: Option<String>,
 }
 
-/// The first byte of a virtual vehicle's TemporaryID: the bridge's default
-/// `bsm.id_prefix`. The one place `decode` decides who is virtual.
-fn is_virtual_sender(temporary_id: [u8; 4]) -> bool {
-    temporary_id[0] == bridge::BsmConfig::default().id_prefix
-}
-
 /// How a decoded frame is printed.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Form {
@@ -80,7 +74,7 @@ impl Options {
         let show = match self.vr_tag {
             VrTagMode::Always => true,
             VrTagMode::Never => false,
-            VrTagMode::Auto => is_virtual_sender(core.id),
+            VrTagMode::Auto => j2735::is_virtual_id(core.id),
         };
         show.then(|| VrTag::unpack(core))
     }

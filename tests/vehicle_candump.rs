@@ -112,7 +112,7 @@ fn leader_bsm(now_ms: i64, merge_time_ms: i64) -> Option<Bsm> {
         return None;
     }
     let mut bsm = Bsm {
-        temporary_id: [0xCA, 0xFE, 0, 1],
+        temporary_id: [0x56, 0xFE, 0, 1],
         sec_mark_ms: Some(sec_mark_of(now_ms)),
         speed_mps: Some(12.0),
         ..Bsm::default()

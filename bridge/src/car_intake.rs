@@ -23,10 +23,12 @@ pub fn external_id(temporary_id: [u8; 4]) -> VehicleId {
 }
 
 /// The car's state as the simulator takes it. The BSM's time is its secMark
-/// resolved to the minute nearest `now_s`; the car's own merge time comes
-/// back from its VR tag (secMark time plus time to merge).
+/// resolved to the minute nearest `now_s`; a `vr_aware` car's own merge
+/// time comes back from its VR tag (secMark time plus time to merge). Any
+/// other car's elevation is its elevation, so it brings no merge time.
 pub fn car_state(
     bsm: &Bsm,
+    vr_aware: bool,
     origin: &LocalOrigin,
     clock: &SimClock,
     now_s: f64,
@@ -44,7 +46,10 @@ pub fn car_state(
         .sec_mark_ms
         .and_then(|ms| clock.resolve(ms, now_s))
         .unwrap_or(now_s);
-    let merge_time_s = bsm.vr_tag().time_to_merge_s.map(|ttm| time_s + ttm);
+    let merge_time_s = vr_aware
+        .then(|| bsm.vr_tag().time_to_merge_s)
+        .flatten()
+        .map(|ttm| time_s + ttm);
     Ok(ExternalState {
         position: ExternalPosition::Xy { x_m, y_m },
         speed_mps,

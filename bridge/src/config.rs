@@ -175,6 +175,28 @@ pub struct BsmConfig {
     /// A car is taken in only within this distance of the simulated area
     /// (the bounding box of the network), metres.
     pub car_area_margin_m: f64,
+    /// TemporaryIDs (8 hex digits) of the cars whose BSMs carry the VR tag
+    /// (a vrbridge head unit): only their elevation and size are read as
+    /// time to merge, distance and control zone. Any other car's are its
+    /// real elevation and size, and it has no merge time.
+    pub vr_aware_cars: Vec<String>,
+}
+
+impl BsmConfig {
+    /// [`BsmConfig::vr_aware_cars`] as TemporaryIDs; an entry that is not
+    /// 8 hex digits is `None` (refused by [`BridgeConfig::check`]).
+    pub fn vr_aware_ids(&self) -> Vec<Option<[u8; 4]>> {
+        self.vr_aware_cars.iter().map(|s| parse_id_hex(s)).collect()
+    }
+}
+
+/// A TemporaryID written as 8 hex digits (optionally after `0x`).
+fn parse_id_hex(text: &str) -> Option<[u8; 4]> {
+    let digits = text.strip_prefix("0x").unwrap_or(text);
+    if digits.len() != 8 {
+        return None;
+    }
+    u32::from_str_radix(digits, 16).ok().map(u32::to_be_bytes)
 }
 
 impl Default for BsmConfig {
@@ -184,6 +206,7 @@ impl Default for BsmConfig {
             car_timeout_s: 2.0,
             max_cars: 4,
             car_area_margin_m: 200.0,
+            vr_aware_cars: Vec::new(),
         }
     }
 }
@@ -518,6 +541,26 @@ impl BridgeConfig {
                 "bsm.car_area_margin_m",
                 format!("must be >= 0 metres (got {})", b.car_area_margin_m),
             );
+        }
+        for (text, id) in b.vr_aware_cars.iter().zip(b.vr_aware_ids()) {
+            match id {
+                None => {
+                    return bad(
+                        "bsm.vr_aware_cars",
+                        format!("{text:?} is not a TemporaryID of 8 hex digits"),
+                    )
+                }
+                Some(id) if j2735::is_virtual_id(id) => {
+                    return bad(
+                        "bsm.vr_aware_cars",
+                        format!(
+                            "{text} lies in the range reserved for virtual vehicles ({})",
+                            j2735::virtual_id_range_text()
+                        ),
+                    )
+                }
+                Some(_) => {}
+            }
         }
         let o = self.origin;
         if !(o.latitude_deg.abs() < 89.0

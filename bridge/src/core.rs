@@ -30,6 +30,9 @@ pub struct CoreConfig {
     pub area: SimArea,
     /// A car is taken in only within this distance of the area, metres.
     pub car_area_margin_m: f64,
+    /// Cars whose BSMs carry the VR tag; every other car's elevation and
+    /// size are its own, and it brings no merge time.
+    pub vr_aware_cars: Vec<[u8; 4]>,
 }
 
 impl Default for CoreConfig {
@@ -40,6 +43,7 @@ impl Default for CoreConfig {
             max_cars: 4,
             area: SimArea::default(),
             car_area_margin_m: 200.0,
+            vr_aware_cars: Vec::new(),
         }
     }
 }
@@ -202,7 +206,8 @@ impl<S: Simulator> BridgeCore<S> {
             }
             return Intake::OwnEcho;
         }
-        let state = match car_state(&bsm, &self.origin, &self.clock, now_s) {
+        let vr_aware = self.config.vr_aware_cars.contains(&id);
+        let state = match car_state(&bsm, vr_aware, &self.origin, &self.clock, now_s) {
             Ok(state) => state,
             Err(error) => return self.reject(error.to_string()),
         };

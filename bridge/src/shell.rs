@@ -295,6 +295,7 @@ async fn run_until_stopped(
         max_cars: config.bsm.max_cars,
         area,
         car_area_margin_m: config.bsm.car_area_margin_m,
+        vr_aware_cars: config.bsm.vr_aware_ids().into_iter().flatten().collect(),
     };
     let mut core = BridgeCore::new(sim, clock, origin, core_config);
     let mut virtual_index: u64 = 0;

@@ -77,11 +77,18 @@ fn origin() -> LocalOrigin {
 const EPOCH_MS: i64 = 1_704_067_200_000;
 
 fn core() -> BridgeCore<Scripted> {
+    core_with(CoreConfig {
+        vr_aware_cars: vec![[0xCA, 0xFE, 0x00, 0x01]],
+        ..CoreConfig::default()
+    })
+}
+
+fn core_with(config: CoreConfig) -> BridgeCore<Scripted> {
     BridgeCore::new(
         Scripted::default(),
         SimClock::new(EPOCH_MS),
         origin(),
-        CoreConfig::default(),
+        config,
     )
 }
 
@@ -168,6 +175,33 @@ fn the_cars_bsm_drives_its_external_vehicle() {
     core.step(13.0, &[]).unwrap();
     assert_eq!(core.simulator().removed, vec![0xCAFE_0001]);
     assert_eq!(core.counters().cars_left, 1);
+}
+
+#[test]
+fn a_car_not_configured_vr_aware_brings_no_merge_time() {
+    // A third-party car's elevation and width are its own: read as a tag,
+    // its elevation would become a merge time.
+    let mut core = core_with(CoreConfig::default());
+    core.step(10.0, &[]).unwrap();
+    let position = origin().to_wgs84(50.0, -30.0);
+    let mut car = j2735::Bsm {
+        temporary_id: [0xCA, 0xFE, 0x00, 0x01],
+        sec_mark_ms: Some(9_800),
+        latitude_deg: Some(position.latitude_deg),
+        longitude_deg: Some(position.longitude_deg),
+        speed_mps: Some(8.0),
+        ..Default::default()
+    };
+    car.set_vr_tag(&j2735::VrTag {
+        time_to_merge_s: Some(4.0),
+        distance_to_mz_m: Some(30.0),
+        control_zone: Some(1),
+    });
+    core.step(10.1, &[car.encode().unwrap()]).unwrap();
+    let (id, state) = core.simulator().externals[0];
+    assert_eq!(id, 0xCAFE_0001);
+    assert_eq!(state.merge_time_s, None);
+    assert!((state.speed_mps - 8.0).abs() < 0.011);
 }
 
 #[test]

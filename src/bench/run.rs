@@ -144,6 +144,8 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         origin,
         CoreConfig {
             id_prefix: VIRTUAL_ID_PREFIX,
+            // The bench car is a vrbridge head unit: its BSMs carry the tag.
+            vr_aware_cars: vec![c.control.temporary_id],
             ..CoreConfig::default()
         },
     );

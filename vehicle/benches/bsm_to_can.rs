@@ -77,7 +77,7 @@ impl Rig {
         };
         let merge_ms = T0_MS + 6_000;
         let mut bsm = Bsm {
-            temporary_id: [0xCA, 0xFE, 0, 1],
+            temporary_id: [0x56, 0xFE, 0, 1],
             sec_mark_ms: Some(sec_mark_of(now_ms)),
             speed_mps: Some(12.0),
             latitude_deg: Some(42.3),

@@ -168,6 +168,9 @@ pub struct HeadUnitCounters {
     pub bsm_own_echo: u64,
     /// BSMs without a usable VR tag or secMark.
     pub bsm_untagged: u64,
+    /// BSMs of real vehicles (TemporaryID outside the virtual range): seen
+    /// in the lane view, but their elevation and size are no VR tag.
+    pub bsm_not_virtual: u64,
     /// GPS fixes used.
     pub gps_fixes: u64,
     /// Merge-time (re)assignments.
@@ -254,6 +257,7 @@ impl HeadUnit {
         match r {
             Ok(()) => self.counters.bsm_accepted += 1,
             Err(Ignored::Own) => self.counters.bsm_own_echo += 1,
+            Err(Ignored::NotVirtual) => self.counters.bsm_not_virtual += 1,
             Err(_) => self.counters.bsm_untagged += 1,
         }
         r
@@ -581,7 +585,7 @@ mod tests {
 
     fn leader(now_ms: i64, merge_in_s: f64, distance_m: f64) -> Bsm {
         let mut b = Bsm {
-            temporary_id: [0xCA, 0xFE, 0, 1],
+            temporary_id: [0x56, 0xFE, 0, 1],
             sec_mark_ms: Some(sec_mark_of(now_ms)),
             speed_mps: Some(10.0),
             ..Bsm::default()

@@ -34,6 +34,9 @@ pub enum Ignored {
     NoControlZone,
     /// The tag lacks the time to merge or the distance.
     IncompleteTag,
+    /// Not a virtual vehicle (its TemporaryID is outside the reserved
+    /// range): its elevation and size are its own, not a VR tag.
+    NotVirtual,
 }
 
 /// Most virtual vehicles kept at once (a simulator's corridor holds far fewer).
@@ -70,6 +73,9 @@ impl Traffic {
     pub fn on_bsm(&mut self, bsm: &Bsm, own_id: [u8; 4], now_ms: i64) -> Result<(), Ignored> {
         if bsm.temporary_id == own_id {
             return Err(Ignored::Own);
+        }
+        if !j2735::is_virtual_id(bsm.temporary_id) {
+            return Err(Ignored::NotVirtual);
         }
         let tag = bsm.vr_tag();
         let Some(zone) = tag.control_zone else {
@@ -138,7 +144,7 @@ mod tests {
 
     fn bsm(id: u8, zone: Option<u16>, distance_m: f64, ttm_s: f64, sec_mark_ms: u16) -> Bsm {
         let mut b = Bsm {
-            temporary_id: [0, 0, 0, id],
+            temporary_id: [0x56, 0, 0, id],
             sec_mark_ms: Some(sec_mark_ms),
             speed_mps: Some(10.0),
             ..Bsm::default()
@@ -164,7 +170,7 @@ mod tests {
         t.on_bsm(&bsm(4, Some(2), 60.0, 6.0, 0), [9; 4], now_ms)
             .unwrap();
         let l = t.leader(1, 70.0).unwrap();
-        assert_eq!(l.temporary_id, [0, 0, 0, 2]);
+        assert_eq!(l.temporary_id, [0x56, 0, 0, 2]);
         assert!((l.merge_time_s - (1_702_566_000.0 + 5.0)).abs() < 1e-6);
         assert!(t.leader(1, 10.0).is_none());
         assert!(t.leader(3, 100.0).is_none());
@@ -182,11 +188,26 @@ mod tests {
     }
 
     #[test]
+    fn a_real_vehicles_elevation_and_width_are_no_tag() {
+        // A third-party car: elevation 2.5 m and width 201 cm would read as
+        // time to merge 0.25 s and control zone 201.
+        let mut real = bsm(1, Some(201), 20.0, 0.25, 0);
+        real.temporary_id = [0x12, 0x34, 0x56, 0x78];
+        let mut t = Traffic::default();
+        assert_eq!(
+            t.on_bsm(&real, [9; 4], 1_702_566_000_000),
+            Err(Ignored::NotVirtual)
+        );
+        assert_eq!(t.len(), 0);
+        assert!(t.leader(201, 100.0).is_none());
+    }
+
+    #[test]
     fn the_table_is_bounded() {
         let mut t = Traffic::default();
         for k in 0..(MAX_VEHICLES as u32 + 10) {
             let mut b = bsm(0, Some(1), 20.0, 2.0, 0);
-            b.temporary_id = k.to_be_bytes();
+            b.temporary_id = (0x5600_0000 | k).to_be_bytes();
             t.on_bsm(&b, [0xFF; 4], 1_702_566_000_000 + i64::from(k))
                 .unwrap();
         }

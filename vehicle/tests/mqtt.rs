@@ -59,7 +59,7 @@ async fn bsms_in_and_own_bsms_out_over_mqtt() {
     while start.elapsed() < Duration::from_millis(2700) {
         let now = unix_ms();
         let mut leader = Bsm {
-            temporary_id: [0xCA, 0xFE, 0, 1],
+            temporary_id: [0x56, 0xFE, 0, 1],
             sec_mark_ms: Some(sec_mark_of(now)),
             speed_mps: Some(12.0),
             ..Bsm::default()

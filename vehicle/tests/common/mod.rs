@@ -41,7 +41,7 @@ impl VirtualLeader {
             return None;
         }
         let mut bsm = Bsm {
-            temporary_id: [0xCA, 0xFE, 0, self.id],
+            temporary_id: [0x56, 0xFE, 0, self.id],
             sec_mark_ms: Some(sec_mark_of(now_ms)),
             latitude_deg: Some(42.3),
             longitude_deg: Some(-83.7),
