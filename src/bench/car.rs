@@ -5,6 +5,7 @@
 
 use super::human_car::HumanCar;
 use j2735::{Bsm, VrTag};
+use vehicle::bsm_age::{AgeGate, AgeStats};
 use vehicle::gps::nmea_in::NmeaDecoder;
 use vehicle::gps::GpsLatest;
 use vehicle::head_unit::{ControlParams, HeadUnit};
@@ -34,6 +35,13 @@ pub struct CarCounters {
     pub frames_in: u64,
     /// Frames that did not decode as a BSM.
     pub undecodable: u64,
+    /// BSMs older than the safety layer's `max_bsm_age_ms` on the virtual
+    /// clock, dropped as the head unit drops them.
+    pub bsm_stale: u64,
+    /// BSMs more than `max_bsm_future_ms` ahead of the virtual clock, dropped.
+    pub bsm_future: u64,
+    /// BSMs without a usable secMark, dropped.
+    pub bsm_untimed: u64,
     /// GPS fixes the head unit took in.
     pub gps_fixes: u64,
     /// Control cycles run.
@@ -103,6 +111,9 @@ pub struct Car {
     gps_latest: GpsLatest,
     msg_count: u8,
     counters: CarCounters,
+    /// Every BSM's age on the virtual clock, as the head unit's intake
+    /// measures it.
+    ages: AgeGate,
 }
 
 impl Car {
@@ -113,7 +124,9 @@ impl Car {
         // It starts moving: the safety layer ramps from the real speed.
         safety.seed_speed(setup.start_speed_mps);
         let plant = Plant::new(setup.plant, setup.start_m, setup.start_speed_mps);
+        let ages = AgeGate::new(setup.safety.age_limits());
         Car {
+            ages,
             setup,
             head_unit,
             safety,
@@ -145,6 +158,11 @@ impl Car {
         self.counters
     }
 
+    /// Ages of the BSMs the car acted on, on the virtual clock.
+    pub fn bsm_age(&self) -> AgeStats {
+        self.ages.stats()
+    }
+
     /// True once past the end of the route.
     pub fn finished(&self) -> bool {
         self.distance_m() >= self.setup.route.length_m()
@@ -157,6 +175,15 @@ impl Car {
             self.counters.undecodable += 1;
             return;
         };
+        // The head unit's intake: too old, from the future or untimed is
+        // dropped before the traffic view and the watchdog.
+        if !self.ages.check(bsm.sec_mark_ms, now_ms).is_fresh() {
+            let a = self.ages.counters();
+            self.counters.bsm_stale = a.bsm_stale;
+            self.counters.bsm_future = a.bsm_future;
+            self.counters.bsm_untimed = a.bsm_untimed;
+            return;
+        }
         self.safety.note_bsm(now_ms);
         let _ = self.head_unit.on_bsm(&bsm, now_ms);
         if self.setup.driver == CarDriver::Baseline {
@@ -352,5 +379,27 @@ mod tests {
         c.on_frame(&[], 0);
         assert_eq!(c.counters().frames_in, 2);
         assert_eq!(c.counters().undecodable, 2);
+    }
+
+    #[test]
+    fn old_and_future_bsms_are_dropped_on_the_virtual_clock() {
+        let mut c = car(CarDriver::Optimal);
+        let now = 1_704_067_200_050;
+        let frame = |ms: i64| {
+            Bsm {
+                temporary_id: [1, 2, 3, 4],
+                sec_mark_ms: Some(j2735::sec_mark_of(ms)),
+                ..Bsm::default()
+            }
+            .encode()
+            .unwrap()
+        };
+        c.on_frame(&frame(now - 100), now);
+        c.on_frame(&frame(now - 1000), now);
+        c.on_frame(&frame(now + 1000), now);
+        let k = c.counters();
+        assert_eq!((k.bsm_stale, k.bsm_future, k.bsm_untimed), (1, 1, 0));
+        assert_eq!(c.bsm_age().count, 1);
+        assert_eq!(c.bsm_age().max_ms, 100);
     }
 }

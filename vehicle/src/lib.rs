@@ -9,13 +9,17 @@
 //! - [`can`]: the DBC-described frames and the candump log format;
 //! - [`gps`]: NMEA 0183 and gpsd JSON decoding;
 //! - [`plant::Plant`]: a car model for bench tests;
+//! - [`bsm_age::AgeGate`]: every BSM's age against the car's UTC
+//!   ([`car_clock`]); old ones and ones from the future are dropped;
 //! - [`route`], [`odometry`], [`traffic`], [`own_bsm`], [`config`].
 //!
 //! [`shell`] holds the thin tokio I/O around them.
 
 #![warn(missing_docs)]
 
+pub mod bsm_age;
 pub mod can;
+pub mod car_clock;
 pub mod config;
 pub mod following;
 pub mod geodesy;

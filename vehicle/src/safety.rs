@@ -16,6 +16,13 @@ pub struct SafetyConfig {
     pub gps_stale_after_ms: i64,
     /// The BSM link is stale when no valid BSM arrived for this long.
     pub bsm_stale_after_ms: i64,
+    /// A BSM older than this when it arrives (the car's UTC minus its
+    /// secMark) is dropped before the traffic view and counted
+    /// (`bsm_stale`); unlike `bsm_stale_after_ms` this judges each message.
+    pub max_bsm_age_ms: i64,
+    /// A BSM stamped further than this ahead of the car's UTC is a clock
+    /// problem: dropped and counted apart (`bsm_future`).
+    pub max_bsm_future_ms: i64,
     /// Whether a stale BSM link forces safe mode (off for driving without
     /// any virtual traffic at all).
     pub require_bsm_link: bool,
@@ -42,6 +49,8 @@ impl Default for SafetyConfig {
         SafetyConfig {
             gps_stale_after_ms: 200,
             bsm_stale_after_ms: 200,
+            max_bsm_age_ms: 300,
+            max_bsm_future_ms: 200,
             require_bsm_link: true,
             accel_max_mps2: 1.5,
             decel_max_mps2: 3.0,
@@ -55,6 +64,14 @@ impl Default for SafetyConfig {
 }
 
 impl SafetyConfig {
+    /// The bounds of a BSM's age the intake lets through.
+    pub fn age_limits(&self) -> crate::bsm_age::AgeLimits {
+        crate::bsm_age::AgeLimits {
+            max_age_ms: self.max_bsm_age_ms,
+            max_future_ms: self.max_bsm_future_ms,
+        }
+    }
+
     /// Checks the values: limits finite and > 0, timeouts > 0, the guard's
     /// spacing finite and >= 0; the error names what is wrong.
     pub fn check(&self) -> Result<(), String> {
@@ -70,6 +87,13 @@ impl SafetyConfig {
         }
         if self.gps_stale_after_ms <= 0 || self.bsm_stale_after_ms <= 0 {
             return Err("safety timeouts must be > 0".into());
+        }
+        // secMark names a time only within ±30 s of the car's clock.
+        if !(1..=30_000).contains(&self.max_bsm_age_ms) {
+            return Err("safety.max_bsm_age_ms must be in 1..=30000".into());
+        }
+        if !(0..=30_000).contains(&self.max_bsm_future_ms) {
+            return Err("safety.max_bsm_future_ms must be in 0..=30000".into());
         }
         let gaps = [self.follow_standstill_gap_m, self.follow_time_gap_s];
         if gaps.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {

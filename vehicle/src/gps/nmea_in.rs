@@ -1,6 +1,6 @@
 //! Reading NMEA 0183 from a byte stream (serial port or file): lines are cut
 //! out of arbitrary chunks, checked (checksum, length) and parsed by the
-//! `nmea` crate; GGA, RMC and VTG become [`GpsFix`]es. Anything else is
+//! `nmea` crate; GGA, RMC, VTG and ZDA (date and time only) become [`GpsFix`]es. Anything else is
 //! counted and skipped, never fatal.
 
 use super::{GpsFix, MPS_PER_KNOT};
@@ -17,7 +17,7 @@ const MAX_LINE_BYTES: usize = 120;
 /// What the decoder has seen so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct NmeaCounters {
-    /// Lines that were well-formed GGA/RMC/VTG sentences.
+    /// Lines that were well-formed GGA/RMC/VTG/ZDA sentences.
     pub sentences: u64,
     /// Fixes handed out.
     pub fixes: u64,
@@ -39,7 +39,7 @@ pub enum NmeaLineError {
     #[error("NMEA checksum mismatch")]
     BadChecksum,
     /// Not a sentence we read.
-    #[error("not a GGA/RMC/VTG sentence: {0}")]
+    #[error("not a GGA/RMC/VTG/ZDA sentence: {0}")]
     Skipped(String),
     /// The receiver reported no fix.
     #[error("receiver reports no fix")]
@@ -162,6 +162,19 @@ impl NmeaDecoder {
                     ..GpsFix::default()
                 })
             }
+            Ok(ParseResult::ZDA(zda)) => {
+                // Date and time only: it feeds the car's clock and the date
+                // of the GGAs that follow.
+                let (Some(date), Some(time)) = (zda.utc_date(), zda.utc_time) else {
+                    return Err(NmeaLineError::NoFix);
+                };
+                self.last_date = Some(date);
+                Ok(GpsFix {
+                    unix_ms: self.unix_ms(Some(time)),
+                    time_of_day_ms: Some(ms_of_day(time)),
+                    ..GpsFix::default()
+                })
+            }
             Ok(other) => Err(NmeaLineError::Skipped(format!("{other:?}"))),
             Err(nmea::Error::ChecksumMismatch { .. }) => Err(NmeaLineError::BadChecksum),
             Err(e) => Err(NmeaLineError::Skipped(e.to_string())),
@@ -197,6 +210,17 @@ mod tests {
         assert!((f.speed_mps.unwrap() - 0.5 * MPS_PER_KNOT).abs() < 1e-6);
         // 1994-11-19 22:54:46 UTC.
         assert_eq!(f.unix_ms, Some(785_285_686_000));
+    }
+
+    #[test]
+    fn zda_gives_the_date_and_time() {
+        let mut d = NmeaDecoder::new();
+        let zda = "$GPZDA,150000.50,14,12,2023,00,00*";
+        let sum = zda[1..zda.len() - 1].bytes().fold(0u8, |a, b| a ^ b);
+        let fixes = d.push(format!("{zda}{sum:02X}\r\n").as_bytes());
+        assert_eq!(fixes.len(), 1, "{:?}", d.counters());
+        assert_eq!(fixes[0].unix_ms, Some(1_702_566_000_500));
+        assert!(!fixes[0].is_useful(), "a time alone steers nothing");
     }
 
     #[test]

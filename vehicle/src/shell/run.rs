@@ -6,7 +6,9 @@ use super::bsm_io::{BsmEvent, BsmInput, BsmOutput};
 use super::can_sink::CanSink;
 use super::endpoints::{BsmEndpoint, CanEndpoint, GpsEndpoint};
 use super::gps_source::{self, GpsQueue, GpsSourceCounters, SharedGpsCounters};
+use crate::bsm_age::{AgeGate, AgeStats, AgeVerdict};
 use crate::can::HeadUnitCan;
+use crate::car_clock::{CarClock, ClockSource};
 use crate::config::Config;
 use crate::gps::GpsLatest;
 use crate::head_unit::{HeadUnit, HeadUnitCounters, Recommendation};
@@ -87,6 +89,23 @@ pub struct RunStats {
     pub bsm_dropped: u64,
     /// UDP datagrams from senders outside `bsm_in_allow`, dropped.
     pub bsm_strangers: u64,
+    /// Decoded BSMs within the age bounds, acted on.
+    pub bsm_fresh: u64,
+    /// BSMs older than `safety.max_bsm_age_ms`, dropped.
+    pub bsm_stale: u64,
+    /// BSMs stamped more than `safety.max_bsm_future_ms` ahead of the
+    /// car's clock (a clock problem), dropped.
+    pub bsm_future: u64,
+    /// BSMs without a usable secMark (their age cannot be known), dropped.
+    pub bsm_untimed: u64,
+    /// Ages of the BSMs acted on, and the clock offset bound (`min_ms`,
+    /// `window_min_ms`: latency + car clock − sender clock).
+    pub bsm_age: AgeStats,
+    /// Where the car's UTC came from at the end of the run.
+    pub car_clock: Option<ClockSource>,
+    /// GPS time minus system time at the end, when a live receiver gave a
+    /// recent time.
+    pub gps_clock_offset_ms: Option<i64>,
     /// GPS fixes received.
     pub gps_fixes: u64,
     /// The GPS source's counters.
@@ -150,7 +169,7 @@ impl RunStats {
     /// The one-line summary printed at the end of every run.
     pub fn summary(&self) -> String {
         format!(
-            "vehicle: {:.1} s, {} cycles, {} CAN frames ({} failed), {} GPS fixes (source lost {}×), {} BSM frames ({} dropped, {} from strangers), {} own BSMs; cycle p99 {} µs",
+            "vehicle: {:.1} s, {} cycles, {} CAN frames ({} failed), {} GPS fixes (source lost {}×), {} BSM frames ({} dropped, {} from strangers, {} stale, {} from the future, {} untimed), {} own BSMs; BSM age p50 {} p99 {} max {} min {} ms; cycle p99 {} µs",
             self.duration_s,
             self.cycles,
             self.can_frames,
@@ -160,7 +179,16 @@ impl RunStats {
             self.bsm_frames,
             self.bsm_dropped + self.bsm_undecodable,
             self.bsm_strangers,
+            self.bsm_stale,
+            self.bsm_future,
+            self.bsm_untimed,
             self.own_bsm_sent,
+            self.bsm_age.p50_ms,
+            self.bsm_age.p99_ms,
+            self.bsm_age.max_ms,
+            self.bsm_age
+                .min_ms
+                .map_or_else(|| "-".to_string(), |m| m.to_string()),
             self.cycle_us.p99
         )
     }
@@ -290,6 +318,15 @@ async fn run_inner(
     let mut intake_us: Vec<u64> = Vec::new();
     let mut flush_counter: u32 = 0;
     let mut can_log = LogLimiter::default();
+    let mut age_log = LogLimiter::default();
+    let mut age_gate = AgeGate::new(config.safety.age_limits());
+    let mut car_clock = CarClock::new();
+    // A recording played back names its own day, not now: only a live
+    // receiver sets the car's clock.
+    let gps_is_live = matches!(
+        options.gps,
+        Some(GpsEndpoint::Serial { .. } | GpsEndpoint::Gpsd(_))
+    );
 
     loop {
         tokio::select! {
@@ -302,6 +339,9 @@ async fn run_inner(
                 match fix {
                     Some(fix) => {
                         let now_ms = unix_us_now() / 1000;
+                        if let (true, Some(gps_ms)) = (gps_is_live, fix.unix_ms) {
+                            car_clock.on_gps_time(gps_ms, now_ms);
+                        }
                         if fix.is_useful() {
                             stats.gps_fixes += 1;
                             safety.note_gps(now_ms);
@@ -323,13 +363,19 @@ async fn run_inner(
                 match event {
                     BsmEvent::Frames(frames) => {
                         let now_ms = unix_us_now() / 1000;
+                        let car_utc_ms = car_clock.utc_ms(now_ms);
                         for frame in frames {
                             stats.bsm_frames += 1;
                             match Bsm::decode(&frame) {
                                 Ok(bsm) => {
-                                    // Any valid BSM, tagged or not, proves the link alive.
-                                    safety.note_bsm(now_ms);
-                                    let _ = head_unit.on_bsm(&bsm, now_ms);
+                                    let verdict = age_gate.check(bsm.sec_mark_ms, car_utc_ms);
+                                    if verdict.is_fresh() {
+                                        // Any fresh BSM, tagged or not, proves the link alive.
+                                        safety.note_bsm(now_ms);
+                                        let _ = head_unit.on_bsm(&bsm, now_ms);
+                                    } else if let Some(held_back) = age_log.allow(Instant::now()) {
+                                        warn_dropped(&bsm, verdict, &config.safety, held_back);
+                                    }
                                 }
                                 Err(_) => stats.bsm_undecodable += 1,
                             }
@@ -413,9 +459,50 @@ async fn run_inner(
     stats.head_unit = head_unit.counters();
     stats.safety = safety.counters();
     stats.can_clamped = can.clamped();
+    let ages = age_gate.counters();
+    stats.bsm_fresh = ages.bsm_fresh;
+    stats.bsm_stale = ages.bsm_stale;
+    stats.bsm_future = ages.bsm_future;
+    stats.bsm_untimed = ages.bsm_untimed;
+    stats.bsm_age = age_gate.stats();
+    let end_ms = unix_us_now() / 1000;
+    stats.car_clock = Some(car_clock.source(end_ms));
+    stats.gps_clock_offset_ms = car_clock.gps_offset_ms(end_ms);
     stats.cycle_us = LatencyUs::of(&mut cycle_us);
     stats.bsm_intake_us = LatencyUs::of(&mut intake_us);
     Ok(())
+}
+
+/// The rate-limited warning about a BSM the age gate dropped.
+fn warn_dropped(
+    bsm: &Bsm,
+    verdict: AgeVerdict,
+    limits: &crate::safety::SafetyConfig,
+    held_back: u64,
+) {
+    let id = hex_id(bsm.temporary_id);
+    match verdict {
+        AgeVerdict::Stale { age_ms } => tracing::warn!(
+            id,
+            age_ms,
+            max_bsm_age_ms = limits.max_bsm_age_ms,
+            held_back,
+            "dropped a stale BSM"
+        ),
+        AgeVerdict::Future { age_ms } => tracing::warn!(
+            id,
+            ahead_ms = -age_ms,
+            max_bsm_future_ms = limits.max_bsm_future_ms,
+            held_back,
+            "dropped a BSM from the future: the sender's clock or the car's is wrong"
+        ),
+        AgeVerdict::Untimed => tracing::warn!(
+            id,
+            held_back,
+            "dropped a BSM without a usable secMark: its age cannot be known"
+        ),
+        AgeVerdict::Fresh { .. } => {}
+    }
 }
 
 /// The next BSM event, or never when there is no input.
