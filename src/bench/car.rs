@@ -42,6 +42,9 @@ pub struct CarCounters {
     pub bsm_future: u64,
     /// BSMs without a usable secMark, dropped.
     pub bsm_untimed: u64,
+    /// Ages of the BSMs acted on, on the virtual clock (the sender's and
+    /// the car's clocks are one, so `min_ms` is the hop's least latency).
+    pub bsm_age: AgeStats,
     /// GPS fixes the head unit took in.
     pub gps_fixes: u64,
     /// Control cycles run.
@@ -155,12 +158,14 @@ impl Car {
 
     /// Counters so far.
     pub fn counters(&self) -> CarCounters {
-        self.counters
-    }
-
-    /// Ages of the BSMs the car acted on, on the virtual clock.
-    pub fn bsm_age(&self) -> AgeStats {
-        self.ages.stats()
+        let ages = self.ages.counters();
+        CarCounters {
+            bsm_stale: ages.bsm_stale,
+            bsm_future: ages.bsm_future,
+            bsm_untimed: ages.bsm_untimed,
+            bsm_age: self.ages.stats(),
+            ..self.counters
+        }
     }
 
     /// True once past the end of the route.
@@ -178,10 +183,6 @@ impl Car {
         // The head unit's intake: too old, from the future or untimed is
         // dropped before the traffic view and the watchdog.
         if !self.ages.check(bsm.sec_mark_ms, now_ms).is_fresh() {
-            let a = self.ages.counters();
-            self.counters.bsm_stale = a.bsm_stale;
-            self.counters.bsm_future = a.bsm_future;
-            self.counters.bsm_untimed = a.bsm_untimed;
             return;
         }
         self.safety.note_bsm(now_ms);
@@ -399,7 +400,7 @@ mod tests {
         c.on_frame(&frame(now + 1000), now);
         let k = c.counters();
         assert_eq!((k.bsm_stale, k.bsm_future, k.bsm_untimed), (1, 1, 0));
-        assert_eq!(c.bsm_age().count, 1);
-        assert_eq!(c.bsm_age().max_ms, 100);
+        assert_eq!(k.bsm_age.count, 1);
+        assert_eq!(k.bsm_age.max_ms, 100);
     }
 }

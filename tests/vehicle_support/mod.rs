@@ -84,9 +84,14 @@ pub fn unix_ms() -> i64 {
 
 /// A plain (untagged) BSM of a vehicle around the car, stamped now.
 pub fn background_bsm(id: [u8; 4]) -> Vec<u8> {
+    bsm_stamped(id, unix_ms())
+}
+
+/// A plain (untagged) BSM stamped with the secMark of `unix_ms`.
+pub fn bsm_stamped(id: [u8; 4], unix_ms: i64) -> Vec<u8> {
     Bsm {
         temporary_id: id,
-        sec_mark_ms: Some(sec_mark_of(unix_ms())),
+        sec_mark_ms: Some(sec_mark_of(unix_ms)),
         ..Bsm::default()
     }
     .encode()
