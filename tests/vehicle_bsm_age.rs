@@ -119,6 +119,7 @@ fn fresh_stale_future_and_untimed_bsms_are_told_apart() {
     assert_eq!(s["head_unit"]["bsm_untagged"].as_u64(), Some(fresh), "{s}");
 
     let age = &s["bsm_age"];
+    eprintln!("fresh {fresh}, stale {stale}, future {future}, untimed {untimed}; bsm_age {age}");
     assert_eq!(age["count"].as_u64(), Some(fresh), "{s}");
     let p50 = age["p50_ms"].as_i64().unwrap();
     let p99 = age["p99_ms"].as_i64().unwrap();
@@ -269,6 +270,10 @@ fn a_live_receivers_time_is_the_cars_clock() {
     let (s, _, sent) = run_sending("age-gps-time", "127.0.0.6", &["--gps", &gps], &stamps, 5000);
     let _ = feeder.kill();
     let _ = feeder.wait();
+    eprintln!(
+        "gps_clock_offset_ms {}; bsm_age {}",
+        s["gps_clock_offset_ms"], s["bsm_age"]
+    );
     assert_eq!(s["car_clock"], "gps", "{s}");
     let offset = s["gps_clock_offset_ms"].as_i64().expect("a GPS offset");
     assert!((4900..=5000).contains(&offset), "{s}");
