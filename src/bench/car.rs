@@ -5,6 +5,7 @@
 
 use super::human_car::HumanCar;
 use j2735::{Bsm, VrTag};
+use vehicle::bsm_age::{AgeGate, AgeStats};
 use vehicle::gps::nmea_in::NmeaDecoder;
 use vehicle::gps::GpsLatest;
 use vehicle::head_unit::{ControlParams, HeadUnit};
@@ -34,6 +35,16 @@ pub struct CarCounters {
     pub frames_in: u64,
     /// Frames that did not decode as a BSM.
     pub undecodable: u64,
+    /// BSMs older than the safety layer's `max_bsm_age_ms` on the virtual
+    /// clock, dropped as the head unit drops them.
+    pub bsm_stale: u64,
+    /// BSMs more than `max_bsm_future_ms` ahead of the virtual clock, dropped.
+    pub bsm_future: u64,
+    /// BSMs without a usable secMark, dropped.
+    pub bsm_untimed: u64,
+    /// Ages of the BSMs acted on, on the virtual clock (the sender's and
+    /// the car's clocks are one, so `min_ms` is the hop's least latency).
+    pub bsm_age: AgeStats,
     /// GPS fixes the head unit took in.
     pub gps_fixes: u64,
     /// Control cycles run.
@@ -103,6 +114,9 @@ pub struct Car {
     gps_latest: GpsLatest,
     msg_count: u8,
     counters: CarCounters,
+    /// Every BSM's age on the virtual clock, as the head unit's intake
+    /// measures it.
+    ages: AgeGate,
 }
 
 impl Car {
@@ -113,7 +127,9 @@ impl Car {
         // It starts moving: the safety layer ramps from the real speed.
         safety.seed_speed(setup.start_speed_mps);
         let plant = Plant::new(setup.plant, setup.start_m, setup.start_speed_mps);
+        let ages = AgeGate::new(setup.safety.age_limits());
         Car {
+            ages,
             setup,
             head_unit,
             safety,
@@ -142,7 +158,14 @@ impl Car {
 
     /// Counters so far.
     pub fn counters(&self) -> CarCounters {
-        self.counters
+        let ages = self.ages.counters();
+        CarCounters {
+            bsm_stale: ages.bsm_stale,
+            bsm_future: ages.bsm_future,
+            bsm_untimed: ages.bsm_untimed,
+            bsm_age: self.ages.stats(),
+            ..self.counters
+        }
     }
 
     /// True once past the end of the route.
@@ -157,6 +180,11 @@ impl Car {
             self.counters.undecodable += 1;
             return;
         };
+        // The head unit's intake: too old, from the future or untimed is
+        // dropped before the traffic view and the watchdog.
+        if !self.ages.check(bsm.sec_mark_ms, now_ms).is_fresh() {
+            return;
+        }
         self.safety.note_bsm(now_ms);
         let _ = self.head_unit.on_bsm(&bsm, now_ms);
         if self.setup.driver == CarDriver::Baseline {
@@ -352,5 +380,27 @@ mod tests {
         c.on_frame(&[], 0);
         assert_eq!(c.counters().frames_in, 2);
         assert_eq!(c.counters().undecodable, 2);
+    }
+
+    #[test]
+    fn old_and_future_bsms_are_dropped_on_the_virtual_clock() {
+        let mut c = car(CarDriver::Optimal);
+        let now = 1_704_067_200_050;
+        let frame = |ms: i64| {
+            Bsm {
+                temporary_id: [1, 2, 3, 4],
+                sec_mark_ms: Some(j2735::sec_mark_of(ms)),
+                ..Bsm::default()
+            }
+            .encode()
+            .unwrap()
+        };
+        c.on_frame(&frame(now - 100), now);
+        c.on_frame(&frame(now - 1000), now);
+        c.on_frame(&frame(now + 1000), now);
+        let k = c.counters();
+        assert_eq!((k.bsm_stale, k.bsm_future, k.bsm_untimed), (1, 1, 0));
+        assert_eq!(k.bsm_age.count, 1);
+        assert_eq!(k.bsm_age.max_ms, 100);
     }
 }
