@@ -160,3 +160,26 @@ fn the_bundled_sample_decodes() {
     );
     assert!(stdout_lines(&out).len() >= 4);
 }
+
+#[test]
+fn a_malformed_frame_is_one_error_line_without_a_backtrace() {
+    // Seen in the field: asn1rs resolved a stack backtrace for this frame
+    // (~300 ms, 190 MB, 125 lines of stderr).
+    let frame = "001410444cd89289a1ac41a54b657b0b56a657";
+    let out = vrbridge(&["decode", frame], None);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(
+        errors[0].starts_with("error: line 1: at byte 0: invalid coreData."),
+        "{stderr}"
+    );
+    // Beside the error, only the count of bad frames.
+    assert_eq!(stderr.lines().count(), 2, "{stderr}");
+    assert!(stderr.lines().nth(1) == Some("1 bad frame(s)"), "{stderr}");
+    assert!(
+        !stderr.contains("asn1rs") && !stderr.contains(".rs:"),
+        "{stderr}"
+    );
+}

@@ -1,4 +1,5 @@
-//! Encode and decode of a core-only and a Part II frame.
+//! Encode and decode of a core-only and a Part II frame, and the decode of
+//! malformed frames beside them: an error must cost what a success does.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use j2735::{decode_frame, encode_frame, frames};
@@ -21,6 +22,27 @@ fn codec(c: &mut Criterion) {
         });
         group.finish();
     }
+    // The frame seen in the field (invalid inside coreData), and a core-only
+    // frame whose open type ends after 16 of its 37 octets (a short read).
+    let mut group = c.benchmark_group("malformed");
+    group.throughput(Throughput::Elements(1));
+    for (name, hex_frame) in [
+        ("field_frame", "001410444cd89289a1ac41a54b657b0b56a657"),
+        ("short_core", "00141000404080c100005ad2748035a4e90008"),
+    ] {
+        let bytes = hex::decode(hex_frame).unwrap();
+        group.bench_function(format!("decode_error_{name}"), |b| {
+            b.iter(|| decode_frame(black_box(&bytes)).unwrap_err())
+        });
+        group.bench_function(format!("frames_error_line_{name}"), |b| {
+            b.iter(|| {
+                frames(black_box(&bytes))
+                    .map(|item| item.unwrap_err().to_string().len())
+                    .sum::<usize>()
+            })
+        });
+    }
+    group.finish();
     let stream: Vec<u8> = std::iter::repeat_n(hex::decode(CORE_ONLY).unwrap(), 100)
         .flatten()
         .collect();

@@ -6,9 +6,11 @@
 //! message id and an open type), so this module reads it, and skips the
 //! additions, itself.
 
+use crate::bit_reader::{BitReader, LengthError, Short};
 use crate::error::{DecodeError, EncodeError};
 use crate::raw;
 use crate::uper;
+use crate::uper_read;
 
 /// Largest open-type length this codec reads: the 2-byte length determinant
 /// stops at 16383; fragmented lengths are refused (no BSM is that long).
@@ -25,77 +27,6 @@ pub struct DecodedFrame {
     pub skipped_extensions: usize,
 }
 
-/// Reads bits most-significant first; reads past the end are errors, never panics.
-struct BitCursor<'a> {
-    bytes: &'a [u8],
-    pos_bits: usize,
-}
-
-impl<'a> BitCursor<'a> {
-    fn new(bytes: &'a [u8], pos_bits: usize) -> Self {
-        Self { bytes, pos_bits }
-    }
-
-    fn truncated(&self, more_bits: usize) -> DecodeError {
-        DecodeError::Truncated {
-            needed: (self.pos_bits + more_bits).div_ceil(8),
-            available: self.bytes.len(),
-        }
-    }
-
-    fn bits(&mut self, count: usize) -> Result<u64, DecodeError> {
-        if self.pos_bits + count > self.bytes.len() * 8 {
-            return Err(self.truncated(count));
-        }
-        let mut value = 0u64;
-        for _ in 0..count {
-            let byte = self.bytes[self.pos_bits / 8];
-            let bit = (byte >> (7 - self.pos_bits % 8)) & 1;
-            value = (value << 1) | u64::from(bit);
-            self.pos_bits += 1;
-        }
-        Ok(value)
-    }
-
-    /// X.691 11.9: an unconstrained length determinant (no fragments).
-    fn length(&mut self) -> Result<usize, DecodeError> {
-        let offset = self.pos_bits / 8;
-        if self.bits(1)? == 0 {
-            return Ok(self.bits(7)? as usize);
-        }
-        if self.bits(1)? == 0 {
-            return Ok(self.bits(14)? as usize);
-        }
-        Err(DecodeError::Fragmented { offset })
-    }
-
-    /// X.691 11.6: a normally small non-negative whole number.
-    fn normally_small(&mut self) -> Result<usize, DecodeError> {
-        if self.bits(1)? == 0 {
-            return Ok(self.bits(6)? as usize);
-        }
-        let len = self.length()?;
-        if len > 8 {
-            return Err(DecodeError::Invalid {
-                what: "MessageFrame extension count".into(),
-                detail: format!("{len}-byte integer"),
-            });
-        }
-        Ok(self.bits(len * 8)? as usize)
-    }
-
-    /// Skips an open type: a length determinant and that many octets.
-    fn open_type(&mut self) -> Result<(usize, usize), DecodeError> {
-        let len = self.length()?;
-        let start = self.pos_bits;
-        if start + len * 8 > self.bytes.len() * 8 {
-            return Err(self.truncated(len * 8));
-        }
-        self.pos_bits += len * 8;
-        Ok((start, len))
-    }
-}
-
 /// Where the BSM octets of a frame lie, and how long the frame is; no BSM
 /// decoding yet, so scanners can test candidates cheaply.
 pub(crate) struct FrameLayout {
@@ -105,30 +36,41 @@ pub(crate) struct FrameLayout {
     pub skipped_extensions: usize,
 }
 
-pub(crate) fn layout(bytes: &[u8]) -> Result<FrameLayout, DecodeError> {
-    let mut cursor = BitCursor::new(bytes, 0);
-    let extended = cursor.bits(1)? == 1;
-    let message_id = cursor.bits(15)? as u16;
-    let (value_start_bits, value_len) = cursor.open_type()?;
-    let mut skipped_extensions = 0;
-    if extended {
-        // X.691 19.7-19.9: bitmap length, presence bitmap, then each present
-        // addition as an open type.
-        let count = cursor.normally_small()? + 1;
-        let mut present = 0;
-        for _ in 0..count {
-            present += cursor.bits(1)? as usize;
-        }
-        for _ in 0..present {
-            cursor.open_type()?;
-        }
-        skipped_extensions = present;
+fn truncated(bytes: &[u8], short: Short) -> DecodeError {
+    DecodeError::Truncated {
+        needed: short.needed_bits.div_ceil(8),
+        available: bytes.len(),
     }
+}
+
+fn length_error(bytes: &[u8], error: LengthError) -> DecodeError {
+    match error {
+        LengthError::Short(short) => truncated(bytes, short),
+        LengthError::Fragmented { offset } => DecodeError::Fragmented { offset },
+        LengthError::Oversized { offset } => DecodeError::Invalid {
+            what: "MessageFrame extension count".into(),
+            detail: format!("normally small number at byte {offset} is over 8 octets"),
+        },
+    }
+}
+
+pub(crate) fn layout(bytes: &[u8]) -> Result<FrameLayout, DecodeError> {
+    let mut reader = BitReader::new(bytes);
+    let extended = reader.bit().map_err(|s| truncated(bytes, s))?;
+    let message_id = reader.bits(15).map_err(|s| truncated(bytes, s))? as u16;
+    let (value_start_bits, value_len) = reader.open_type().map_err(|e| length_error(bytes, e))?;
+    let skipped_extensions = if extended {
+        reader
+            .skip_extension_additions()
+            .map_err(|e| length_error(bytes, e))?
+    } else {
+        0
+    };
     let value_start = value_start_bits / 8;
     Ok(FrameLayout {
         message_id,
         value: value_start..value_start + value_len,
-        consumed: cursor.pos_bits.div_ceil(8),
+        consumed: reader.pos_bits().div_ceil(8),
         skipped_extensions,
     })
 }
@@ -139,7 +81,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<DecodedFrame, DecodeError> {
     if i64::from(layout.message_id) != raw::BSM_MESSAGE_ID {
         return Err(DecodeError::UnknownMessageId(layout.message_id));
     }
-    let value = uper::decode_bsm(&bytes[layout.value.clone()])?;
+    let value = uper_read::decode_bsm(&bytes[layout.value.clone()])?;
     Ok(DecodedFrame {
         frame: raw::MessageFrame {
             message_id: i64::from(layout.message_id),

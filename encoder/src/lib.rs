@@ -6,12 +6,15 @@
 //! - [`VrTag`]: the coordination data packed into elev / size (DESIGN.md).
 //! - [`frames`]: every frame in a buffer, bare or in 1609.2 / WSMP envelopes.
 //!
-//! UPER comes from the project's own ASN.1 (`asn/j2735-bsm.asn`), compiled by
-//! asn1rs at build time; the MessageFrame around it is read by hand (see
-//! [`frame`](crate::decode_frame)) so that unknown extensions are skipped.
+//! UPER is written through the project's own ASN.1 (`asn/j2735-bsm.asn`),
+//! compiled by asn1rs at build time. It is read by hand, from X.691 against
+//! the same module, so that unknown extension additions are skipped at every
+//! level and a malformed frame costs no more than a good one (asn1rs
+//! captures a stack backtrace on every short read).
 
 #![warn(missing_docs)]
 
+mod bit_reader;
 mod bit_string;
 mod bsm;
 mod envelope;
@@ -22,6 +25,7 @@ mod hex_bytes;
 pub mod raw;
 mod sec_mark;
 mod uper;
+mod uper_read;
 mod vr_tag;
 
 pub use bit_string::BitString;

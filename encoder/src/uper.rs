@@ -1,12 +1,13 @@
-//! UPER for the BSM and its Part II through the asn1rs-generated types: the
-//! raw view converts to and from them here, with every range checked against
-//! the generated constraints so that an error names the J2735 field.
+//! UPER writing of the BSM and its Part II through the asn1rs-generated
+//! types: the raw view converts to them here, with every range checked
+//! against the generated constraints so that an error names the J2735 field.
+//! Reading is done by hand, in [`crate::uper_read`] (which says why).
 
 use crate::bit_string::BitString;
-use crate::error::{DecodeError, EncodeError};
+use crate::error::EncodeError;
 use crate::generated as g;
 use crate::raw;
-use asn1rs::prelude::{BitVec, Readable, Reader, UperReader, UperWriter, Writable, Writer};
+use asn1rs::prelude::{BitVec, UperWriter, Writable, Writer};
 
 /// Checks `$value` against the generated type's range and wraps it.
 macro_rules! int {
@@ -38,31 +39,32 @@ macro_rules! enumerated {
     };
 }
 
-/// Maps a generated enumeration back to the raw view by index.
-macro_rules! enumerated_back {
-    ($what:expr, $ty:ident, $value:expr) => {
-        raw::$ty::from_index($value.value_index()).ok_or_else(|| DecodeError::Invalid {
-            what: $what.to_string(),
-            detail: "enumeration index out of range".into(),
-        })?
-    };
-}
-
 fn write_uper<T: Writable>(field: &str, value: &T) -> Result<Vec<u8>, EncodeError> {
     let mut writer = UperWriter::default();
     writer.write(value).map_err(|e| EncodeError::Writer {
         field: field.to_string(),
-        detail: e.to_string(),
+        detail: writer_error_text(&e),
     })?;
     Ok(writer.into_bytes_vec())
 }
 
-fn read_uper<T: Readable>(what: &str, bytes: &[u8]) -> Result<T, DecodeError> {
-    let mut reader = UperReader::from(bytes);
-    reader.read::<T>().map_err(|e| DecodeError::Invalid {
-        what: what.to_string(),
-        detail: e.to_string(),
-    })
+/// What an asn1rs error says, without the stack backtrace some of its kinds
+/// carry: their `Display` resolves it against the binary's debug info, which
+/// takes hundreds of milliseconds and prints a hundred lines.
+fn writer_error_text(error: &asn1rs::io::per::Error) -> String {
+    use asn1rs::io::per::ErrorKind;
+    match error.kind() {
+        ErrorKind::InsufficientSpaceInDestinationBuffer(_) => {
+            "insufficient space in the destination buffer".into()
+        }
+        ErrorKind::InsufficientDataInSourceBuffer(_) => {
+            "insufficient data in the source buffer".into()
+        }
+        ErrorKind::LengthDeterminantExceedsLimit { length, limit, .. } => {
+            format!("length determinant {length} exceeds the limit {limit}")
+        }
+        other => other.to_string(),
+    }
 }
 
 fn bits_to_vec(bits: &BitString) -> BitVec {
@@ -71,10 +73,6 @@ fn bits_to_vec(bits: &BitString) -> BitVec {
         bytes[i / 8] |= 0x80 >> (i % 8);
     }
     BitVec::from_bytes(bytes, bits.len() as u64)
-}
-
-fn vec_to_bits(bits: &BitVec) -> BitString {
-    BitString::from_bits((0..bits.bit_len()).map(|i| bits.is_bit_set(i)).collect())
 }
 
 fn fixed_size(
@@ -156,85 +154,6 @@ pub fn encode_bsm(bsm: &raw::BasicSafetyMessage) -> Result<Vec<u8>, EncodeError>
     write_uper("value", &message)
 }
 
-/// Decodes a BasicSafetyMessage from the MessageFrame's `value` octets.
-pub fn decode_bsm(bytes: &[u8]) -> Result<raw::BasicSafetyMessage, DecodeError> {
-    let message: g::BasicSafetyMessage = read_uper("BasicSafetyMessage", bytes)?;
-    let part_ii = match message.part_ii {
-        None => None,
-        Some(list) => {
-            let mut out = Vec::with_capacity(list.len());
-            for (i, entry) in list.into_iter().enumerate() {
-                let id = i64::from(entry.part_ii_id.0);
-                out.push(if id == raw::PART_II_VEHICLE_SAFETY {
-                    let what = format!("partII[{i}].partII-Value");
-                    let vse: g::VehicleSafetyExtensions = read_uper(&what, &entry.part_ii_value)?;
-                    raw::PartIIContent::VehicleSafety(Box::new(vehicle_safety_from_gen(
-                        &what, &vse,
-                    )?))
-                } else {
-                    raw::PartIIContent::Opaque {
-                        id,
-                        value: entry.part_ii_value,
-                    }
-                });
-            }
-            Some(out)
-        }
-    };
-    let regional = message.regional.map(|list| {
-        list.into_iter()
-            .map(|ext| raw::RegionalExtension {
-                region_id: i64::from(ext.region_id.0),
-                reg_ext_value: ext.reg_ext_value,
-            })
-            .collect()
-    });
-    let bsm = raw::BasicSafetyMessage {
-        core_data: core_from_gen(&message.core_data)?,
-        part_ii,
-        regional,
-    };
-    check_ranges(&bsm)?;
-    Ok(bsm)
-}
-
-/// asn1rs reads a constrained integer in as many bits as its range needs and
-/// does not check that the value lies inside the range (15 bits hold a
-/// heading of 32767, above the 28800 maximum). Such a frame is invalid, so
-/// every decoded value goes through the encoder's own range checks.
-fn check_ranges(bsm: &raw::BasicSafetyMessage) -> Result<(), DecodeError> {
-    let invalid = |e: EncodeError| match e {
-        EncodeError::OutOfRange {
-            field,
-            value,
-            min,
-            max,
-        } => DecodeError::Invalid {
-            what: field,
-            detail: format!("value {value} outside {min}..={max}"),
-        },
-        EncodeError::Size {
-            field,
-            size,
-            allowed,
-        } => DecodeError::Invalid {
-            what: field,
-            detail: format!("size {size} not allowed ({allowed})"),
-        },
-        EncodeError::Writer { field, detail } => DecodeError::Invalid {
-            what: field,
-            detail,
-        },
-    };
-    core_to_gen(&bsm.core_data).map_err(invalid)?;
-    for (i, entry) in bsm.part_ii.iter().flatten().enumerate() {
-        if let raw::PartIIContent::VehicleSafety(vse) = entry {
-            vehicle_safety_to_gen(&format!("partII[{i}].partII-Value"), vse).map_err(invalid)?;
-        }
-    }
-    Ok(())
-}
-
 fn accuracy_to_gen(
     field: &str,
     a: &raw::PositionalAccuracy,
@@ -256,14 +175,6 @@ fn accuracy_to_gen(
             a.orientation
         ),
     })
-}
-
-fn accuracy_from_gen(a: &g::PositionalAccuracy) -> raw::PositionalAccuracy {
-    raw::PositionalAccuracy {
-        semi_major: i64::from(a.semi_major.0),
-        semi_minor: i64::from(a.semi_minor.0),
-        orientation: i64::from(a.orientation.0),
-    }
 }
 
 fn core_to_gen(c: &raw::BsmCoreData) -> Result<g::BsMcoreData, EncodeError> {
@@ -322,53 +233,6 @@ fn core_to_gen(c: &raw::BsmCoreData) -> Result<g::BsMcoreData, EncodeError> {
     })
 }
 
-fn core_from_gen(c: &g::BsMcoreData) -> Result<raw::BsmCoreData, DecodeError> {
-    let id = <[u8; 4]>::try_from(c.id.0.as_slice()).map_err(|_| DecodeError::Invalid {
-        what: "coreData.id".into(),
-        detail: format!("TemporaryID of {} bytes", c.id.0.len()),
-    })?;
-    let b = &c.brakes;
-    Ok(raw::BsmCoreData {
-        msg_cnt: i64::from(c.msg_cnt.0),
-        id,
-        sec_mark: i64::from(c.sec_mark.0),
-        lat: i64::from(c.lat.0),
-        long: i64::from(c.long.0),
-        elev: i64::from(c.elev.0),
-        accuracy: accuracy_from_gen(&c.accuracy),
-        transmission: enumerated_back!("coreData.transmission", TransmissionState, c.transmission),
-        speed: i64::from(c.speed.0),
-        heading: i64::from(c.heading.0),
-        angle: i64::from(c.angle.0),
-        accel_set: raw::AccelerationSet4Way {
-            long: i64::from(c.accel_set.long.0),
-            lat: i64::from(c.accel_set.lat.0),
-            vert: i64::from(c.accel_set.vert.0),
-            yaw: i64::from(c.accel_set.yaw.0),
-        },
-        brakes: raw::BrakeSystemStatus {
-            wheel_brakes: vec_to_bits(&b.wheel_brakes.0),
-            traction: enumerated_back!("coreData.brakes.traction", BrakeControlStatus, b.traction),
-            abs: enumerated_back!("coreData.brakes.abs", BrakeControlStatus, b.abs),
-            scs: enumerated_back!("coreData.brakes.scs", BrakeControlStatus, b.scs),
-            brake_boost: enumerated_back!(
-                "coreData.brakes.brakeBoost",
-                BrakeBoostApplied,
-                b.brake_boost
-            ),
-            aux_brakes: enumerated_back!(
-                "coreData.brakes.auxBrakes",
-                AuxiliaryBrakeStatus,
-                b.aux_brakes
-            ),
-        },
-        size: raw::VehicleSize {
-            width: i64::from(c.size.width.0),
-            length: i64::from(c.size.length.0),
-        },
-    })
-}
-
 fn vehicle_safety_to_gen(
     field: &str,
     v: &raw::VehicleSafetyExtensions,
@@ -400,24 +264,6 @@ fn vehicle_safety_to_gen(
         path_history,
         path_prediction,
         lights: v.lights.as_ref().map(|l| g::ExteriorLights(bits_to_vec(l))),
-    })
-}
-
-fn vehicle_safety_from_gen(
-    what: &str,
-    v: &g::VehicleSafetyExtensions,
-) -> Result<raw::VehicleSafetyExtensions, DecodeError> {
-    Ok(raw::VehicleSafetyExtensions {
-        events: v.events.as_ref().map(|e| vec_to_bits(&e.0)),
-        path_history: match &v.path_history {
-            None => None,
-            Some(ph) => Some(path_history_from_gen(&format!("{what}.pathHistory"), ph)?),
-        },
-        path_prediction: v.path_prediction.as_ref().map(|pp| raw::PathPrediction {
-            radius_of_curve: i64::from(pp.radius_of_curve.0),
-            confidence: i64::from(pp.confidence.0),
-        }),
-        lights: v.lights.as_ref().map(|l| vec_to_bits(&l.0)),
     })
 }
 
@@ -473,33 +319,6 @@ fn path_history_to_gen(field: &str, ph: &raw::PathHistory) -> Result<g::PathHist
             )?)),
         },
         crumb_data: g::PathHistoryPointList(crumbs),
-    })
-}
-
-fn path_history_from_gen(what: &str, ph: &g::PathHistory) -> Result<raw::PathHistory, DecodeError> {
-    Ok(raw::PathHistory {
-        initial_position: match &ph.initial_position {
-            None => None,
-            Some(fpv) => Some(full_position_from_gen(
-                &format!("{what}.initialPosition"),
-                fpv,
-            )?),
-        },
-        curr_gnss_status: ph.curr_gns_sstatus.as_ref().map(|s| vec_to_bits(&s.0)),
-        crumb_data: ph
-            .crumb_data
-            .0
-            .iter()
-            .map(|p| raw::PathHistoryPoint {
-                lat_offset: i64::from(p.lat_offset.0),
-                lon_offset: i64::from(p.lon_offset.0),
-                elevation_offset: i64::from(p.elevation_offset.0),
-                time_offset: i64::from(p.time_offset.0),
-                speed: p.speed.as_ref().map(|s| i64::from(s.0)),
-                pos_accuracy: p.pos_accuracy.as_ref().map(accuracy_from_gen),
-                heading: p.heading.as_ref().map(|h| i64::from(h.0)),
-            })
-            .collect(),
     })
 }
 
@@ -608,82 +427,6 @@ fn full_position_to_gen(
                 ),
                 throttle: enumerated!(
                     format!("{field}.speedConfidence.throttle"),
-                    ThrottleConfidence,
-                    s.throttle
-                ),
-            }),
-        },
-    })
-}
-
-fn full_position_from_gen(
-    what: &str,
-    f: &g::FullPositionVector,
-) -> Result<raw::FullPositionVector, DecodeError> {
-    Ok(raw::FullPositionVector {
-        utc_time: f.utc_time.as_ref().map(|t| raw::DDateTime {
-            year: t.year.as_ref().map(|v| i64::from(v.0)),
-            month: t.month.as_ref().map(|v| i64::from(v.0)),
-            day: t.day.as_ref().map(|v| i64::from(v.0)),
-            hour: t.hour.as_ref().map(|v| i64::from(v.0)),
-            minute: t.minute.as_ref().map(|v| i64::from(v.0)),
-            second: t.second.as_ref().map(|v| i64::from(v.0)),
-            offset: t.offset.as_ref().map(|v| i64::from(v.0)),
-        }),
-        long: i64::from(f.long.0),
-        lat: i64::from(f.lat.0),
-        elevation: f.elevation.as_ref().map(|v| i64::from(v.0)),
-        heading: f.heading.as_ref().map(|v| i64::from(v.0)),
-        speed: match &f.speed {
-            None => None,
-            Some(s) => Some(raw::TransmissionAndSpeed {
-                transmisson: enumerated_back!(
-                    format!("{what}.speed.transmisson"),
-                    TransmissionState,
-                    s.transmisson
-                ),
-                speed: i64::from(s.speed.0),
-            }),
-        },
-        pos_accuracy: f.pos_accuracy.as_ref().map(accuracy_from_gen),
-        time_confidence: match &f.time_confidence {
-            None => None,
-            Some(t) => Some(enumerated_back!(
-                format!("{what}.timeConfidence"),
-                TimeConfidence,
-                t
-            )),
-        },
-        pos_confidence: match &f.pos_confidence {
-            None => None,
-            Some(p) => Some(raw::PositionConfidenceSet {
-                pos: enumerated_back!(
-                    format!("{what}.posConfidence.pos"),
-                    PositionConfidence,
-                    p.pos
-                ),
-                elevation: enumerated_back!(
-                    format!("{what}.posConfidence.elevation"),
-                    ElevationConfidence,
-                    p.elevation
-                ),
-            }),
-        },
-        speed_confidence: match &f.speed_confidence {
-            None => None,
-            Some(s) => Some(raw::SpeedandHeadingandThrottleConfidence {
-                heading: enumerated_back!(
-                    format!("{what}.speedConfidence.heading"),
-                    HeadingConfidence,
-                    s.heading
-                ),
-                speed: enumerated_back!(
-                    format!("{what}.speedConfidence.speed"),
-                    SpeedConfidence,
-                    s.speed
-                ),
-                throttle: enumerated_back!(
-                    format!("{what}.speedConfidence.throttle"),
                     ThrottleConfidence,
                     s.throttle
                 ),

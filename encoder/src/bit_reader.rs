@@ -1,0 +1,153 @@
+//! An unaligned PER (X.691) bit reader over a byte slice. Every read is
+//! bounds-checked and a short read is a plain value ([`Short`]): no
+//! allocation, no backtrace, so a damaged frame costs what a good one does.
+
+/// A read ran past the end of the slice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Short {
+    /// Bits the read needed from the start of the slice.
+    pub needed_bits: usize,
+}
+
+/// Reads bits most-significant first.
+pub(crate) struct BitReader<'a> {
+    bytes: &'a [u8],
+    pos_bits: usize,
+}
+
+/// Why a length determinant could not be read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum LengthError {
+    /// The slice ended inside it.
+    Short(Short),
+    /// A fragmented (>= 16 KiB) length, which this codec refuses.
+    Fragmented {
+        /// Byte offset of the determinant in the slice.
+        offset: usize,
+    },
+    /// A normally small number written in more than 8 octets.
+    Oversized {
+        /// Byte offset of the number in the slice.
+        offset: usize,
+    },
+}
+
+impl From<Short> for LengthError {
+    fn from(short: Short) -> Self {
+        Self::Short(short)
+    }
+}
+
+impl<'a> BitReader<'a> {
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, pos_bits: 0 }
+    }
+
+    /// Bits read so far.
+    pub fn pos_bits(&self) -> usize {
+        self.pos_bits
+    }
+
+    /// Length of the slice in bytes.
+    pub fn len_bytes(&self) -> usize {
+        self.bytes.len()
+    }
+
+    /// Whether `count` more bits are there, without reading them.
+    pub fn need(&self, count: usize) -> Result<(), Short> {
+        let needed_bits = self.pos_bits + count;
+        if needed_bits > self.bytes.len() * 8 {
+            return Err(Short { needed_bits });
+        }
+        Ok(())
+    }
+
+    /// `count` (at most 64) bits as an unsigned number.
+    pub fn bits(&mut self, count: usize) -> Result<u64, Short> {
+        debug_assert!(count <= 64);
+        self.need(count)?;
+        let mut value = 0u64;
+        for _ in 0..count {
+            let byte = self.bytes[self.pos_bits / 8];
+            let bit = (byte >> (7 - self.pos_bits % 8)) & 1;
+            value = (value << 1) | u64::from(bit);
+            self.pos_bits += 1;
+        }
+        Ok(value)
+    }
+
+    /// One bit.
+    pub fn bit(&mut self) -> Result<bool, Short> {
+        Ok(self.bits(1)? == 1)
+    }
+
+    /// Skips `count` bits.
+    pub fn skip(&mut self, count: usize) -> Result<(), Short> {
+        self.need(count)?;
+        self.pos_bits += count;
+        Ok(())
+    }
+
+    /// `count` whole octets, unaligned.
+    pub fn octets(&mut self, count: usize) -> Result<Vec<u8>, Short> {
+        self.need(count.saturating_mul(8))?;
+        let mut out = Vec::with_capacity(count);
+        for _ in 0..count {
+            out.push(self.bits(8)? as u8);
+        }
+        Ok(out)
+    }
+
+    /// X.691 11.9: an unconstrained length determinant (no fragments).
+    pub fn length(&mut self) -> Result<usize, LengthError> {
+        let offset = self.pos_bits / 8;
+        if !self.bit()? {
+            return Ok(self.bits(7)? as usize);
+        }
+        if !self.bit()? {
+            return Ok(self.bits(14)? as usize);
+        }
+        Err(LengthError::Fragmented { offset })
+    }
+
+    /// X.691 11.6: a normally small non-negative whole number.
+    pub fn normally_small(&mut self) -> Result<usize, LengthError> {
+        let offset = self.pos_bits / 8;
+        if !self.bit()? {
+            return Ok(self.bits(6)? as usize);
+        }
+        let len = self.length()?;
+        if len > 8 {
+            return Err(LengthError::Oversized { offset });
+        }
+        Ok(self.bits(len * 8)? as usize)
+    }
+
+    /// An open type: a length determinant and that many octets; returns
+    /// where the octets start (in bits) and how many there are.
+    pub fn open_type(&mut self) -> Result<(usize, usize), LengthError> {
+        let len = self.length()?;
+        let start = self.pos_bits;
+        self.skip(len * 8)?;
+        Ok((start, len))
+    }
+
+    /// X.691 19.7-19.9 after an extensible SEQUENCE's root components whose
+    /// extension bit was set: the bitmap length, the presence bitmap, and
+    /// each present addition as an open type, all skipped (this codec knows
+    /// no additions). Returns how many additions were present.
+    pub fn skip_extension_additions(&mut self) -> Result<usize, LengthError> {
+        let count = self.normally_small()?.saturating_add(1);
+        // Each entry of the bitmap is one bit, so a count the data cannot
+        // hold fails here rather than looping over it.
+        self.need(count)?;
+        let mut present = 0;
+        for _ in 0..count {
+            present += usize::from(self.bit()?);
+        }
+        for _ in 0..present {
+            self.open_type()?;
+        }
+        Ok(present)
+    }
+}
