@@ -8,11 +8,7 @@ use crate::frame::{decode_frame, layout};
 use crate::raw;
 use std::ops::Range;
 
-/// IEEE 1609.2 protocol version.
-const IEEE1609DOT2_VERSION: u8 = 0x03;
-/// Ieee1609Dot2Content choice tags in COER.
-const CONTENT_UNSECURED: u8 = 0x80;
-const CONTENT_SIGNED: u8 = 0x81;
+use crate::ieee1609::{self, CONTENT_SIGNED, CONTENT_UNSECURED, VERSION as IEEE1609DOT2_VERSION};
 /// WSMP version 3 (IEEE 1609.3-2016).
 const WSMP_VERSION: u8 = 3;
 /// Highest transport protocol id (TPID) of WSMP-T.
@@ -75,52 +71,180 @@ impl std::fmt::Display for FrameError {
 
 impl std::error::Error for FrameError {}
 
-/// Every frame in `buffer`, in order. A bad frame yields an error and the
-/// search goes on after it, so one damaged frame never hides the rest.
+/// A frame of another message (MAP 18, SPaT 19, TIM 31, ...), found and
+/// stepped over by the length its open type declares; its contents are not
+/// decoded. Count them by [`message_id`](Self::message_id).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OtherFrame {
+    /// Where the record (envelope included) starts in the buffer.
+    pub offset: usize,
+    /// Where the bare MessageFrame's bytes lie in the buffer.
+    pub frame_range: Range<usize>,
+    /// Where the open type's octets (the message's own UPER) lie in the buffer.
+    pub value_range: Range<usize>,
+    /// What was around the frame.
+    pub envelope: Envelope,
+    /// The DSRCmsgID, e.g. 18 for MAP.
+    pub message_id: u16,
+}
+
+/// A frame found by [`messages`]: a decoded BSM, or a frame of another message.
+#[derive(Debug, Clone, PartialEq)]
+// BSMs are nearly every frame on the air: boxing them would cost an
+// allocation each to make the rare other frame smaller.
+#[allow(clippy::large_enum_variant)]
+pub enum Message {
+    /// A BasicSafetyMessage, decoded.
+    Bsm(Found),
+    /// A frame of any other message id, not decoded.
+    Other(OtherFrame),
+}
+
+impl Message {
+    /// The DSRCmsgID of the frame (20 for a BSM).
+    pub fn message_id(&self) -> u16 {
+        match self {
+            Message::Bsm(_) => raw::BSM_MESSAGE_ID as u16,
+            Message::Other(other) => other.message_id,
+        }
+    }
+
+    /// Where the bare MessageFrame's bytes lie in the buffer.
+    pub fn frame_range(&self) -> Range<usize> {
+        match self {
+            Message::Bsm(found) => found.frame_range.clone(),
+            Message::Other(other) => other.frame_range.clone(),
+        }
+    }
+}
+
+/// Every frame in `buffer`, in order: BSMs decoded, frames of other message
+/// ids as [`Message::Other`] (their id and where their bytes lie), so a
+/// caller can count MAP, SPaT, TIM and the rest by message id.
+///
+/// Each record is stepped over by its declared length (the MessageFrame's
+/// open type, the 1609.2 structure, the WSMP length): nothing is looked for
+/// inside a frame that parsed. Unknown bytes are scanned past only where no
+/// record is recognised (a vendor header in front) or where a record's
+/// framing itself is broken. A bad record yields an error and the search
+/// goes on after it, so one damaged frame never hides the rest. Line breaks
+/// between or after binary records (as some logs write them) are skipped.
+pub fn messages(buffer: &[u8]) -> Messages<'_> {
+    Messages { buffer, pos: 0 }
+}
+
+/// Iterator returned by [`messages`].
+pub struct Messages<'a> {
+    buffer: &'a [u8],
+    pos: usize,
+}
+
+/// Every BSM in `buffer`, in order; see [`messages`] for how records are
+/// found. A frame of another message id is one
+/// [`DecodeError::UnknownMessageId`] error at its offset (use [`messages`]
+/// to get those frames instead).
 pub fn frames(buffer: &[u8]) -> Frames<'_> {
-    Frames { buffer, pos: 0 }
+    Frames {
+        inner: messages(buffer),
+    }
 }
 
 /// Iterator returned by [`frames`].
 pub struct Frames<'a> {
-    buffer: &'a [u8],
-    pos: usize,
+    inner: Messages<'a>,
 }
 
 impl Iterator for Frames<'_> {
     type Item = Result<Found, FrameError>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        Some(match self.inner.next()? {
+            Ok(Message::Bsm(found)) => Ok(found),
+            Ok(Message::Other(other)) => Err(FrameError {
+                offset: other.offset,
+                error: DecodeError::UnknownMessageId(other.message_id),
+            }),
+            Err(error) => Err(error),
+        })
+    }
+}
+
+/// Line breaks some logs put after each binary record.
+fn is_line_break(byte: u8) -> bool {
+    matches!(byte, b'\n' | b'\r')
+}
+
+impl Iterator for Messages<'_> {
+    type Item = Result<Message, FrameError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while self
+            .buffer
+            .get(self.pos)
+            .is_some_and(|&byte| is_line_break(byte))
+        {
+            self.pos += 1;
+        }
         let start = self.pos;
         if start >= self.buffer.len() {
             return None;
         }
         let rest = &self.buffer[start..];
         match unwrap_at(rest) {
-            Some(Ok((envelope, inner, end))) => match decode_frame(&rest[inner.clone()]) {
-                Ok(decoded) => {
-                    // A signed envelope's trailer (header info, signer,
-                    // signature) is not parsed: the record ends the buffer.
-                    self.pos = match envelope {
-                        Envelope::Bare => start + inner.start + decoded.consumed,
-                        _ => start + end,
-                    };
-                    Some(Ok(Found {
+            Some(Ok((envelope, inner, end))) => {
+                let frame = &rest[inner.clone()];
+                let layout = match layout(frame) {
+                    Ok(layout) => layout,
+                    Err(error) => return self.fail(start, error),
+                };
+                let frame_start = start + inner.start;
+                // The frame parsed: the next record starts after it (bare)
+                // or after its envelope, never inside it.
+                self.pos = match envelope {
+                    Envelope::Bare => frame_start + layout.consumed,
+                    _ => start + end,
+                };
+                let frame_range = frame_start..frame_start + layout.consumed;
+                if i64::from(layout.message_id) != raw::BSM_MESSAGE_ID {
+                    return Some(Ok(Message::Other(OtherFrame {
                         offset: start,
-                        frame_range: start + inner.start..start + inner.start + decoded.consumed,
+                        frame_range,
+                        value_range: frame_start + layout.value.start
+                            ..frame_start + layout.value.end,
+                        envelope,
+                        message_id: layout.message_id,
+                    })));
+                }
+                match decode_frame(frame) {
+                    Ok(decoded) => Some(Ok(Message::Bsm(Found {
+                        offset: start,
+                        frame_range,
                         envelope,
                         frame: decoded.frame,
                         skipped_extensions: decoded.skipped_extensions,
-                    }))
+                    }))),
+                    // A BSM that does not decode may have a damaged length
+                    // too: find the next frame rather than trust it.
+                    Err(error) => self.fail(start, error),
                 }
-                Err(error) => self.fail(start, error),
-            },
+            }
+            Some(Err(
+                error @ (DecodeError::TruncatedEnvelope { .. } | DecodeError::Truncated { .. }),
+            )) => {
+                // The envelope runs past the end of the buffer: nothing
+                // follows it, and what is inside it is not passed on.
+                self.pos = self.buffer.len();
+                Some(Err(FrameError {
+                    offset: start,
+                    error,
+                }))
+            }
             Some(Err(error)) => self.fail(start, error),
             None => match scan(rest) {
                 Some(found_at) => {
                     self.pos = start + found_at;
                     let mut found = self.next()?;
-                    if let Ok(f) = &mut found {
+                    if let Ok(Message::Bsm(f)) = &mut found {
                         f.offset = start;
                         f.envelope = Envelope::Scanned { skipped: found_at };
                     }
@@ -142,9 +266,10 @@ impl Iterator for Frames<'_> {
     }
 }
 
-impl Frames<'_> {
-    /// Reports a bad record and moves to the next place a frame could start.
-    fn fail(&mut self, start: usize, error: DecodeError) -> Option<Result<Found, FrameError>> {
+impl Messages<'_> {
+    /// Reports a record whose framing is broken and moves to the next place
+    /// a frame could start.
+    fn fail(&mut self, start: usize, error: DecodeError) -> Option<Result<Message, FrameError>> {
         let rest = &self.buffer[start + 1..];
         self.pos = match scan(rest) {
             Some(next) => start + 1 + next,
@@ -196,7 +321,10 @@ fn unwrap_at(bytes: &[u8]) -> Option<Result<Record, DecodeError>> {
     }
 }
 
-/// Finds the first offset > 0 at which a frame (bare or 1609.2-wrapped) decodes.
+/// Finds the first offset > 0 at which a record starts: a bare BSM frame
+/// that decodes, or 1609.2 data whose structure parses around a frame (of
+/// any message id) that fills it exactly. The scan stops there, so it never
+/// looks inside a recognised record for BSM-like bytes.
 fn scan(bytes: &[u8]) -> Option<usize> {
     (1..bytes.len().saturating_sub(2)).find(|&i| {
         let candidate = &bytes[i..];
@@ -205,8 +333,11 @@ fn scan(bytes: &[u8]) -> Option<usize> {
                 .ok()
                 .filter(|l| l.consumed <= candidate.len())
                 .is_some_and(|_| decode_frame(candidate).is_ok()),
-            [IEEE1609DOT2_VERSION, CONTENT_UNSECURED, ..] => ieee1609(candidate)
-                .is_ok_and(|(_, inner, _)| decode_frame(&candidate[inner]).is_ok()),
+            [IEEE1609DOT2_VERSION, CONTENT_UNSECURED | CONTENT_SIGNED, ..] => ieee1609(candidate)
+                .is_ok_and(|(_, inner, _)| {
+                    let frame = &candidate[inner];
+                    layout(frame).is_ok_and(|l| l.consumed == frame.len())
+                }),
             _ => false,
         }
     })
@@ -216,63 +347,9 @@ fn truncated(needed: usize, available: usize) -> DecodeError {
     DecodeError::Truncated { needed, available }
 }
 
-/// A COER length determinant: one byte below 128, else `0x80 | n` and n bytes.
-fn coer_length(bytes: &[u8], at: usize) -> Result<(usize, usize), DecodeError> {
-    let first = *bytes
-        .get(at)
-        .ok_or_else(|| truncated(at + 1, bytes.len()))?;
-    if first < 0x80 {
-        return Ok((first as usize, at + 1));
-    }
-    let count = (first & 0x7F) as usize;
-    if count == 0 || count > 4 {
-        return Err(DecodeError::Invalid {
-            what: "IEEE 1609.2 length".into(),
-            detail: format!("{count}-byte length"),
-        });
-    }
-    let digits = bytes
-        .get(at + 1..at + 1 + count)
-        .ok_or_else(|| truncated(at + 1 + count, bytes.len()))?;
-    let len = digits
-        .iter()
-        .fold(0usize, |acc, &b| (acc << 8) | b as usize);
-    Ok((len, at + 1 + count))
-}
-
 /// IEEE 1609.2 Ieee1609Dot2Data (COER): `(signed, frame range, record end)`.
 fn ieee1609(bytes: &[u8]) -> Result<(bool, Range<usize>, usize), DecodeError> {
-    match bytes {
-        [IEEE1609DOT2_VERSION, CONTENT_UNSECURED, ..] => {
-            let (len, start) = coer_length(bytes, 2)?;
-            let end = start + len;
-            if end > bytes.len() {
-                return Err(truncated(end, bytes.len()));
-            }
-            Ok((false, start..end, end))
-        }
-        [IEEE1609DOT2_VERSION, CONTENT_SIGNED, _hash_id, preamble, ..] => {
-            // SignedData { hashId, tbsData { payload SignedDataPayload { data
-            // Ieee1609Dot2Data OPTIONAL, extDataHash OPTIONAL, ... }, ... } }:
-            // the preamble's second bit says whether `data` is present.
-            if preamble & 0x40 == 0 {
-                return Err(DecodeError::NoFrame(
-                    "IEEE 1609.2 signed data carries only a hash of external data".into(),
-                ));
-            }
-            let inner = &bytes[4..];
-            match inner {
-                [IEEE1609DOT2_VERSION, CONTENT_UNSECURED, ..] => {
-                    let (_, range, _) = ieee1609(inner)?;
-                    Ok((true, range.start + 4..range.end + 4, bytes.len()))
-                }
-                _ => Err(DecodeError::NoFrame(
-                    "IEEE 1609.2 signed data without unsecured data inside".into(),
-                )),
-            }
-        }
-        _ => Err(truncated(4, bytes.len())),
-    }
+    ieee1609::parse(bytes).map(|p| (p.signed, p.payload, p.end))
 }
 
 /// WSMP's variable-length count (IEEE 1609.3 8.1.3): 1 byte below 128, else 2.
@@ -381,17 +458,7 @@ fn wsmp(bytes: &[u8]) -> Result<(Envelope, Range<usize>, usize), DecodeError> {
 
 /// Wraps a frame in IEEE 1609.2 unsecured data: `03 80 <COER length> <frame>`.
 pub fn wrap_ieee1609_unsecured(frame: &[u8]) -> Vec<u8> {
-    let mut out = vec![IEEE1609DOT2_VERSION, CONTENT_UNSECURED];
-    if frame.len() < 0x80 {
-        out.push(frame.len() as u8);
-    } else {
-        let digits = (frame.len() as u32).to_be_bytes();
-        let skip = digits.iter().take_while(|&&b| b == 0).count();
-        out.push(0x80 | (4 - skip) as u8);
-        out.extend_from_slice(&digits[skip..]);
-    }
-    out.extend_from_slice(frame);
-    out
+    ieee1609::wrap_unsecured(frame)
 }
 
 /// Puts a WSMP version 3 header (no extensions, TPID 0) in front of `wsm`.

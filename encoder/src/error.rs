@@ -13,6 +13,18 @@ pub enum DecodeError {
         /// Bytes left in the buffer.
         available: usize,
     },
+    /// An envelope (e.g. IEEE 1609.2 signed data: header info, signer,
+    /// signature) ended before its declared structure did. The frame inside
+    /// may be whole, but the record is damaged and is not passed on.
+    #[error("truncated {envelope}: needs {needed} bytes, has {available}")]
+    TruncatedEnvelope {
+        /// What the envelope is.
+        envelope: &'static str,
+        /// Bytes the envelope needs.
+        needed: usize,
+        /// Bytes there are.
+        available: usize,
+    },
     /// A message id this codec does not decode (only BSM, 20, is known).
     #[error("unknown message id {0} (only 20, BasicSafetyMessage, is supported)")]
     UnknownMessageId(u16),

@@ -4,7 +4,9 @@
 //!   JSON form of `vrbridge decode` / `encode`; exact round trips.
 //! - [`Bsm`]: the same message in SI units, "unavailable" as `None`.
 //! - [`VrTag`]: the coordination data packed into elev / size (DESIGN.md).
-//! - [`frames`]: every frame in a buffer, bare or in 1609.2 / WSMP envelopes.
+//! - [`frames`]: every BSM in a buffer, bare or in 1609.2 / WSMP envelopes;
+//!   [`messages`]: the same, with the frames of other messages (MAP, SPaT,
+//!   TIM...) by message id.
 //!
 //! UPER is written through the project's own ASN.1 (`asn/j2735-bsm.asn`),
 //! compiled by asn1rs at build time. It is read by hand, from X.691 against
@@ -22,6 +24,7 @@ mod error;
 mod frame;
 mod generated;
 mod hex_bytes;
+mod ieee1609;
 pub mod raw;
 mod sec_mark;
 mod uper;
@@ -31,7 +34,8 @@ mod vr_tag;
 pub use bit_string::BitString;
 pub use bsm::{Bsm, PositionAccuracy};
 pub use envelope::{
-    frames, wrap_ieee1609_unsecured, wrap_wsmp, Envelope, Found, FrameError, Frames, PSID_BSM,
+    frames, messages, wrap_ieee1609_unsecured, wrap_wsmp, Envelope, Found, FrameError, Frames,
+    Message, Messages, OtherFrame, PSID_BSM,
 };
 pub use error::{DecodeError, EncodeError};
 pub use frame::{decode_frame, encode_frame, DecodedFrame};

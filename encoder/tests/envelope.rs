@@ -87,11 +87,13 @@ fn ieee1609_long_length_form_is_read() {
 #[test]
 fn ieee1609_signed_data_yields_the_frame_inside() {
     // version, signedData, hashId sha256, SignedDataPayload preamble (data
-    // present), the unsecured data, then header info, signer and a signature
-    // that are not parsed.
+    // present), the unsecured data, then header info (psid 0x20 and a
+    // generation time), a digest signer and an ECDSA P-256 signature.
     let mut signed = vec![0x03, 0x81, 0x00, 0x40];
     signed.extend(wrap_ieee1609_unsecured(&core_only()));
-    signed.extend([0x40, 0x01, 0x20, 0x80, 0x00, 0x01, 0x02, 0x03, 0x80, 0x82]);
+    signed.extend([0x40, 0x01, 0x20, 0, 0, 0, 0, 0, 0, 0, 1]);
+    signed.extend([0x80, 1, 2, 3, 4, 5, 6, 7, 8]);
+    signed.extend([0x80, 0x82]);
     signed.extend([0x5Au8; 64]);
     let found: Vec<_> = frames(&signed).collect::<Result<_, _>>().unwrap();
     assert_eq!(found.len(), 1);
