@@ -183,3 +183,63 @@ fn a_malformed_frame_is_one_error_line_without_a_backtrace() {
         "{stderr}"
     );
 }
+
+#[test]
+fn messageframe_extension_additions_survive_decode_and_encode() {
+    // The core-only frame with its MessageFrame extension bit set and one
+    // unknown addition (a 1-entry bitmap, present, 2 octets AA BB).
+    let mut bits: String = hex::decode(CORE_ONLY)
+        .unwrap()
+        .iter()
+        .map(|b| format!("{b:08b}"))
+        .collect();
+    bits.replace_range(0..1, "1");
+    bits.push_str(&format!("0{:06b}1{:08b}{:08b}{:08b}", 0, 2, 0xAA, 0xBB));
+    while bits.len() % 8 != 0 {
+        bits.push('0');
+    }
+    let extended: String = (0..bits.len() / 8)
+        .map(|i| {
+            format!(
+                "{:02x}",
+                u8::from_str_radix(&bits[i * 8..i * 8 + 8], 2).unwrap()
+            )
+        })
+        .collect();
+    assert!(extended.starts_with("8014"));
+    let decoded = vrbridge(&["decode", &extended], None);
+    assert!(
+        decoded.status.success(),
+        "{}",
+        String::from_utf8_lossy(&decoded.stderr)
+    );
+    assert_eq!(
+        stdout_lines(&decoded)[0]["extensionAdditions"],
+        serde_json::json!(["AABB"])
+    );
+    let encoded = vrbridge(&["encode", "-"], Some(&decoded.stdout));
+    assert!(
+        encoded.status.success(),
+        "{}",
+        String::from_utf8_lossy(&encoded.stderr)
+    );
+    assert_eq!(String::from_utf8(encoded.stdout).unwrap().trim(), extended);
+}
+
+#[test]
+fn a_line_break_after_binary_frames_is_not_a_bad_frame() {
+    let binary = [
+        hex::decode(WITH_PART_II).unwrap(),
+        hex::decode(CORE_ONLY).unwrap(),
+        b"\n".to_vec(),
+    ]
+    .concat();
+    let file = temp_file("frames-newline.bin", &binary);
+    let out = vrbridge(&["decode", file.to_str().unwrap()], None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(stdout_lines(&out).len(), 2);
+}

@@ -137,17 +137,37 @@ impl<'a> BitReader<'a> {
     /// each present addition as an open type, all skipped (this codec knows
     /// no additions). Returns how many additions were present.
     pub fn skip_extension_additions(&mut self) -> Result<usize, LengthError> {
-        let count = self.normally_small()?.saturating_add(1);
-        // Each entry of the bitmap is one bit, so a count the data cannot
-        // hold fails here rather than looping over it.
-        self.need(count)?;
-        let mut present = 0;
+        let present = self.extension_bitmap()?;
+        let count = present.iter().filter(|&&p| p).count();
         for _ in 0..count {
-            present += usize::from(self.bit()?);
-        }
-        for _ in 0..present {
             self.open_type()?;
         }
-        Ok(present)
+        Ok(count)
+    }
+
+    /// The same, keeping each addition's octets: one entry per bitmap
+    /// position, `None` when absent.
+    pub fn extension_additions(&mut self) -> Result<crate::raw::ExtensionAdditions, LengthError> {
+        let present = self.extension_bitmap()?;
+        present
+            .into_iter()
+            .map(|p| {
+                p.then(|| {
+                    let len = self.length()?;
+                    Ok(self.octets(len)?)
+                })
+                .transpose()
+            })
+            .collect()
+    }
+
+    /// X.691 19.8: the bitmap's length (normally small, minus one), then
+    /// one presence bit per addition.
+    fn extension_bitmap(&mut self) -> Result<Vec<bool>, LengthError> {
+        let count = self.normally_small()?.saturating_add(1);
+        // Each entry is one bit, so a count the data cannot hold fails here
+        // rather than allocating or looping over it.
+        self.need(count)?;
+        (0..count).map(|_| Ok(self.bit()?)).collect()
     }
 }

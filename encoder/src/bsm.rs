@@ -329,10 +329,7 @@ impl Bsm {
     /// Encodes this BSM as a UPER MessageFrame.
     pub fn encode(&self) -> Result<Vec<u8>, EncodeError> {
         let (value, _) = self.to_raw();
-        encode_frame(&raw::MessageFrame {
-            message_id: raw::BSM_MESSAGE_ID,
-            value,
-        })
+        encode_frame(&raw::MessageFrame::bsm(value))
     }
 
     /// Decodes a bare UPER MessageFrame holding a BSM.

@@ -75,6 +75,25 @@ pub(crate) fn layout(bytes: &[u8]) -> Result<FrameLayout, DecodeError> {
     })
 }
 
+/// The MessageFrame's extension additions, kept as octets (see
+/// [`raw::MessageFrame::extension_additions`]).
+fn extension_additions(
+    bytes: &[u8],
+    layout: &FrameLayout,
+) -> Result<Option<raw::ExtensionAdditions>, DecodeError> {
+    if bytes.first().is_none_or(|&b| b & 0x80 == 0) {
+        return Ok(None);
+    }
+    let mut reader = BitReader::new(bytes);
+    reader
+        .skip(layout.value.end * 8)
+        .map_err(|s| truncated(bytes, s))?;
+    reader
+        .extension_additions()
+        .map(Some)
+        .map_err(|e| length_error(bytes, e))
+}
+
 /// Decodes one MessageFrame from the front of `bytes`.
 pub fn decode_frame(bytes: &[u8]) -> Result<DecodedFrame, DecodeError> {
     let layout = layout(bytes)?;
@@ -86,6 +105,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<DecodedFrame, DecodeError> {
         frame: raw::MessageFrame {
             message_id: i64::from(layout.message_id),
             value,
+            extension_additions: extension_additions(bytes, &layout)?,
         },
         consumed: layout.consumed,
         skipped_extensions: layout.skipped_extensions,
@@ -118,5 +138,76 @@ pub fn encode_frame(frame: &raw::MessageFrame) -> Result<Vec<u8>, EncodeError> {
         out.extend_from_slice(&(0x8000 | value.len() as u16).to_be_bytes());
     }
     out.extend_from_slice(&value);
+    if let Some(additions) = &frame.extension_additions {
+        out[0] |= 0x80;
+        write_extension_additions(additions, &mut out)?;
+    }
     Ok(out)
+}
+
+/// X.691 19.7-19.9: the bitmap length, the presence bits, each present
+/// addition as an open type; unaligned, then padded to the octet.
+fn write_extension_additions(
+    additions: &[Option<Vec<u8>>],
+    out: &mut Vec<u8>,
+) -> Result<(), EncodeError> {
+    if additions.is_empty() || additions.len() > 64 {
+        return Err(EncodeError::Size {
+            field: "extensionAdditions".into(),
+            size: additions.len(),
+            allowed: "1..64 entries",
+        });
+    }
+    let mut bits = BitWriter::default();
+    bits.push(0, 1);
+    bits.push(additions.len() as u64 - 1, 6);
+    for addition in additions {
+        bits.push(u64::from(addition.is_some()), 1);
+    }
+    for (i, addition) in additions.iter().enumerate() {
+        let Some(octets) = addition else { continue };
+        if octets.len() > MAX_UNFRAGMENTED_LEN {
+            return Err(EncodeError::Size {
+                field: format!("extensionAdditions[{i}]"),
+                size: octets.len(),
+                allowed: "at most 16383 octets",
+            });
+        }
+        if octets.len() < 128 {
+            bits.push(octets.len() as u64, 8);
+        } else {
+            bits.push(0x8000 | octets.len() as u64, 16);
+        }
+        for &b in octets {
+            bits.push(u64::from(b), 8);
+        }
+    }
+    out.extend(bits.into_bytes());
+    Ok(())
+}
+
+/// Writes bits most-significant first.
+#[derive(Default)]
+struct BitWriter {
+    bytes: Vec<u8>,
+    len_bits: usize,
+}
+
+impl BitWriter {
+    fn push(&mut self, value: u64, width: usize) {
+        for i in (0..width).rev() {
+            if self.len_bits.is_multiple_of(8) {
+                self.bytes.push(0);
+            }
+            if (value >> i) & 1 == 1 {
+                let last = self.bytes.len() - 1;
+                self.bytes[last] |= 0x80 >> (self.len_bits % 8);
+            }
+            self.len_bits += 1;
+        }
+    }
+
+    fn into_bytes(self) -> Vec<u8> {
+        self.bytes
+    }
 }

@@ -34,3 +34,41 @@ pub mod four {
         })
     }
 }
+
+/// An optional list of optional octet strings, each as hex or `null`.
+pub mod optional_list {
+    use crate::raw::ExtensionAdditions;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Serialises each entry as upper-case hex, or `null`.
+    pub fn serialize<S: Serializer>(
+        list: &Option<ExtensionAdditions>,
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        list.as_ref()
+            .map(|entries| {
+                entries
+                    .iter()
+                    .map(|e| e.as_deref().map(hex::encode_upper))
+                    .collect::<Vec<_>>()
+            })
+            .serialize(serializer)
+    }
+
+    /// Reads each entry from hex (either case) or `null`.
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<Option<ExtensionAdditions>, D::Error> {
+        let list = Option::<Vec<Option<String>>>::deserialize(deserializer)?;
+        list.map(|entries| {
+            entries
+                .into_iter()
+                .map(|e| {
+                    e.map(|text| hex::decode(text.trim()).map_err(serde::de::Error::custom))
+                        .transpose()
+                })
+                .collect()
+        })
+        .transpose()
+    }
+}

@@ -49,6 +49,10 @@ macro_rules! asn_enum {
     };
 }
 
+/// Extension additions of a SEQUENCE: one entry per position of the
+/// presence bitmap, the open type's octets, or `None` when absent.
+pub type ExtensionAdditions = Vec<Option<Vec<u8>>>;
+
 /// MessageFrame carrying a BasicSafetyMessage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -58,6 +62,29 @@ pub struct MessageFrame {
     pub message_id: i64,
     /// The BSM.
     pub value: BasicSafetyMessage,
+    /// The MessageFrame's extension additions, which this codec does not
+    /// know, kept so that a frame re-encodes as it came: one entry per
+    /// position of the presence bitmap, the open type's octets or `None`
+    /// when absent. `None` (absent from the JSON) when the extension bit is
+    /// clear, as it is in every frame this codec writes by itself.
+    #[serde(
+        rename = "extensionAdditions",
+        default,
+        skip_serializing_if = "Option::is_none",
+        with = "crate::hex_bytes::optional_list"
+    )]
+    pub extension_additions: Option<ExtensionAdditions>,
+}
+
+impl MessageFrame {
+    /// A MessageFrame (id 20, no extension additions) around `value`.
+    pub fn bsm(value: BasicSafetyMessage) -> Self {
+        Self {
+            message_id: BSM_MESSAGE_ID,
+            value,
+            extension_additions: None,
+        }
+    }
 }
 
 /// BasicSafetyMessage.

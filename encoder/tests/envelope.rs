@@ -56,7 +56,36 @@ fn extension_bit_with_unknown_additions_is_skipped() {
     let decoded = decode_frame(&extended).unwrap();
     assert_eq!(decoded.skipped_extensions, 2);
     assert_eq!(decoded.consumed, extended.len());
-    assert_eq!(decoded.frame, decode_frame(&core_only()).unwrap().frame);
+    assert_eq!(
+        decoded.frame.value,
+        decode_frame(&core_only()).unwrap().frame.value
+    );
+}
+
+#[test]
+fn unknown_messageframe_additions_are_kept_and_re_encoded_as_they_came() {
+    let extended = extended_core_only();
+    assert_eq!(&extended[..2], &[0x80, 0x14]);
+    let frame = decode_frame(&extended).unwrap().frame;
+    assert_eq!(
+        frame.extension_additions,
+        Some(vec![Some(vec![0xAA, 0xBB]), None, Some(vec![1, 2, 3])])
+    );
+    assert_eq!(
+        hex::encode(encode_frame(&frame).unwrap()),
+        hex::encode(&extended)
+    );
+    // Through the JSON form too, as `vrbridge decode | vrbridge encode` runs.
+    let json = serde_json::to_string(&frame).unwrap();
+    assert!(
+        json.ends_with(r#","extensionAdditions":["AABB",null,"010203"]}"#),
+        "{json}"
+    );
+    let back: MessageFrame = serde_json::from_str(&json).unwrap();
+    assert_eq!(encode_frame(&back).unwrap(), extended);
+    // A frame without them has no such field.
+    let plain = decode_frame(&core_only()).unwrap().frame;
+    assert!(!serde_json::to_string(&plain).unwrap().contains("extension"));
 }
 
 #[test]

@@ -401,11 +401,7 @@ fn the_test_writer_writes_what_the_codec_writes() {
         overstate_addition_bytes: 0,
     }
     .frame(&bsm);
-    let codec = encode_frame(&MessageFrame {
-        message_id: BSM_MESSAGE_ID,
-        value: bsm,
-    })
-    .unwrap();
+    let codec = encode_frame(&MessageFrame::bsm(bsm)).unwrap();
     assert_eq!(hex::encode(ours), hex::encode(codec));
 }
 

@@ -270,8 +270,11 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
 
     #[test]
-    fn raw_bsm_round_trips_exactly(value in bsm()) {
-        let frame = MessageFrame { message_id: BSM_MESSAGE_ID, value };
+    fn raw_bsm_round_trips_exactly(
+        value in bsm(),
+        extension_additions in option::of(vec(option::of(vec(any::<u8>(), 0..140)), 1..6)),
+    ) {
+        let frame = MessageFrame { extension_additions, ..MessageFrame::bsm(value) };
         let bytes = encode_frame(&frame).unwrap();
         let decoded = decode_frame(&bytes).unwrap();
         prop_assert_eq!(decoded.consumed, bytes.len());
@@ -302,7 +305,7 @@ proptest! {
 
     #[test]
     fn a_frame_with_bytes_flipped_never_panics(value in bsm(), at in any::<prop::sample::Index>(), xor in 1u8..=255) {
-        let frame = MessageFrame { message_id: BSM_MESSAGE_ID, value };
+        let frame = MessageFrame::bsm(value);
         let mut bytes = encode_frame(&frame).unwrap();
         let i = at.index(bytes.len());
         bytes[i] ^= xor;
