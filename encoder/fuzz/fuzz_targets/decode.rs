@@ -1,14 +1,54 @@
-//! Any bytes: decoding never panics, and whatever decodes re-encodes to a
-//! frame that decodes to the same value.
+//! Any bytes: decoding never panics, whatever decodes re-encodes to a frame
+//! that decodes to the same value, every error is one line, and no input
+//! costs more than a millisecond (a decode error once cost 300 ms: asn1rs
+//! resolved a stack backtrace for it).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
+use std::time::{Duration, Instant};
+
+/// Per input, in a release build; far above the microseconds a frame costs.
+const BUDGET: Duration = Duration::from_millis(1);
+
+fn run(data: &[u8]) {
+    for item in j2735::messages(data) {
+        match item {
+            Ok(j2735::Message::Bsm(found)) => {
+                let bytes = j2735::encode_frame(&found.frame).expect("a decoded frame encodes");
+                let again = j2735::decode_frame(&bytes).expect("an encoded frame decodes");
+                assert_eq!(again.frame, found.frame);
+                assert_eq!(again.consumed, bytes.len());
+            }
+            Ok(j2735::Message::Other(other)) => {
+                assert!(other.frame_range.end <= data.len());
+                assert!(other.value_range.end <= other.frame_range.end);
+            }
+            Err(error) => {
+                let text = error.to_string();
+                assert!(!text.contains('\n'), "a multi-line error: {text}");
+            }
+        }
+    }
+}
 
 fuzz_target!(|data: &[u8]| {
-    for found in j2735::frames(data).flatten() {
-        let bytes = j2735::encode_frame(&found.frame).expect("a decoded frame encodes");
-        let again = j2735::decode_frame(&bytes).expect("an encoded frame decodes");
-        assert_eq!(again.frame, found.frame);
-        assert_eq!(again.consumed, bytes.len());
+    let start = Instant::now();
+    run(data);
+    if cfg!(debug_assertions) || start.elapsed() < BUDGET {
+        return;
     }
+    // Over budget once may be the machine: slow only if it stays slow.
+    let best = (0..3)
+        .map(|_| {
+            let start = Instant::now();
+            run(data);
+            start.elapsed()
+        })
+        .min()
+        .unwrap();
+    assert!(
+        best < BUDGET,
+        "{} input bytes took {best:?} (budget {BUDGET:?})",
+        data.len()
+    );
 });
