@@ -40,6 +40,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, DecodeError> {
         bytes,
         at: 0,
         signed_at: None,
+        depth: 0,
     };
     match c.data() {
         Ok((signed, payload)) => match payload {
@@ -77,7 +78,13 @@ struct Coer<'a> {
     /// Set once a SignedData has begun: a short read after it is a
     /// truncated signed record, not a truncated frame.
     signed_at: Option<usize>,
+    /// How many Ieee1609Dot2Data are open around the one being read.
+    depth: usize,
 }
+
+/// Signed data inside signed data is allowed, but a datagram of nothing
+/// but nested headers must not recurse thousands deep.
+const MAX_NESTING: usize = 4;
 
 impl Coer<'_> {
     fn take(&mut self, count: usize) -> Step<Range<usize>> {
@@ -183,8 +190,15 @@ impl Coer<'_> {
                 Ok((false, Some(self.take(len)?)))
             }
             CONTENT_SIGNED => {
+                if self.depth >= MAX_NESTING {
+                    return Err(Stop::Invalid(format!(
+                        "signed data nested over {MAX_NESTING} deep"
+                    )));
+                }
                 self.signed_at.get_or_insert(self.at);
+                self.depth += 1;
                 let payload = self.signed_data()?;
+                self.depth -= 1;
                 Ok((true, payload))
             }
             0x82 => Err(Stop::Invalid("encrypted data is not read".into())),

@@ -225,3 +225,23 @@ fn real_signed_records_back_to_back_end_where_their_signatures_end() {
         }
     );
 }
+
+#[test]
+fn signed_data_nested_without_end_is_an_error_not_a_deep_recursion() {
+    // 20,000 openings of SignedData, each holding the next: a 64 KiB
+    // datagram of them must not exhaust a thread's stack.
+    let buffer: Vec<u8> = std::iter::repeat_n([0x03, 0x81, 0x00, 0x40], 20_000)
+        .flatten()
+        .collect();
+    let results: Vec<_> = std::thread::Builder::new()
+        .stack_size(256 * 1024)
+        .spawn(move || {
+            messages(&buffer)
+                .map(|r| r.map(|m| m.message_id()))
+                .collect()
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    assert!(results.iter().all(Result::is_err), "{results:?}");
+}
