@@ -151,16 +151,26 @@ fn write_extension_additions(
     additions: &[Option<Vec<u8>>],
     out: &mut Vec<u8>,
 ) -> Result<(), EncodeError> {
-    if additions.is_empty() || additions.len() > 64 {
+    if additions.is_empty() {
         return Err(EncodeError::Size {
             field: "extensionAdditions".into(),
-            size: additions.len(),
-            allowed: "1..64 entries",
+            size: 0,
+            allowed: "at least 1 entry",
         });
     }
     let mut bits = BitWriter::default();
-    bits.push(0, 1);
-    bits.push(additions.len() as u64 - 1, 6);
+    // X.691 11.6: the bitmap length less one, normally small: 6 bits below
+    // 64, else a length-prefixed whole number.
+    let count_minus_one = additions.len() as u64 - 1;
+    if count_minus_one < 64 {
+        bits.push(0, 1);
+        bits.push(count_minus_one, 6);
+    } else {
+        let octets = (u64::BITS - count_minus_one.leading_zeros()).div_ceil(8) as usize;
+        bits.push(1, 1);
+        bits.push(octets as u64, 8);
+        bits.push(count_minus_one, octets * 8);
+    }
     for addition in additions {
         bits.push(u64::from(addition.is_some()), 1);
     }

@@ -274,3 +274,19 @@ fn values_outside_their_range_are_invalid_not_passed_on() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_bitmap_of_more_than_64_additions_round_trips() {
+    // Found by the fuzzer: the reader took a 129-entry bitmap (its length
+    // in the long normally-small form) that the writer then refused.
+    let mut frame = decode_frame(&core_only()).unwrap().frame;
+    for count in [64, 65, 129, 300, 70_000] {
+        let mut additions = vec![None; count];
+        additions[count - 1] = Some(vec![0x5A]);
+        frame.extension_additions = Some(additions);
+        let bytes = encode_frame(&frame).unwrap();
+        let back = decode_frame(&bytes).unwrap();
+        assert_eq!(back.frame, frame, "{count}");
+        assert_eq!(back.consumed, bytes.len(), "{count}");
+    }
+}
