@@ -5,14 +5,19 @@
 //! - [`Bsm`]: the same message in SI units, "unavailable" as `None`.
 //! - [`VrTag`]: the coordination data packed into elev / size (DESIGN.md).
 //! - [`is_virtual_id`]: the TemporaryIDs reserved for virtual vehicles.
-//! - [`frames`]: every frame in a buffer, bare or in 1609.2 / WSMP envelopes.
+//! - [`frames`]: every BSM in a buffer, bare or in 1609.2 / WSMP envelopes;
+//!   [`messages`]: the same, with the frames of other messages (MAP, SPaT,
+//!   TIM...) by message id.
 //!
-//! UPER comes from the project's own ASN.1 (`asn/j2735-bsm.asn`), compiled by
-//! asn1rs at build time; the MessageFrame around it is read by hand (see
-//! [`frame`](crate::decode_frame)) so that unknown extensions are skipped.
+//! UPER is written through the project's own ASN.1 (`asn/j2735-bsm.asn`),
+//! compiled by asn1rs at build time. It is read by hand, from X.691 against
+//! the same module, so that unknown extension additions are skipped at every
+//! level and a malformed frame costs no more than a good one (asn1rs
+//! captures a stack backtrace on every short read).
 
 #![warn(missing_docs)]
 
+mod bit_reader;
 mod bit_string;
 mod bsm;
 mod envelope;
@@ -20,16 +25,19 @@ mod error;
 mod frame;
 mod generated;
 mod hex_bytes;
+mod ieee1609;
 pub mod raw;
 mod sec_mark;
 mod uper;
+mod uper_read;
 mod virtual_id;
 mod vr_tag;
 
 pub use bit_string::BitString;
 pub use bsm::{Bsm, PositionAccuracy};
 pub use envelope::{
-    frames, wrap_ieee1609_unsecured, wrap_wsmp, Envelope, Found, FrameError, Frames, PSID_BSM,
+    frames, messages, wrap_ieee1609_unsecured, wrap_wsmp, Envelope, Found, FrameError, Frames,
+    Message, Messages, OtherFrame, PSID_BSM,
 };
 pub use error::{DecodeError, EncodeError};
 pub use frame::{decode_frame, encode_frame, DecodedFrame};

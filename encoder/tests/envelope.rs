@@ -56,7 +56,36 @@ fn extension_bit_with_unknown_additions_is_skipped() {
     let decoded = decode_frame(&extended).unwrap();
     assert_eq!(decoded.skipped_extensions, 2);
     assert_eq!(decoded.consumed, extended.len());
-    assert_eq!(decoded.frame, decode_frame(&core_only()).unwrap().frame);
+    assert_eq!(
+        decoded.frame.value,
+        decode_frame(&core_only()).unwrap().frame.value
+    );
+}
+
+#[test]
+fn unknown_messageframe_additions_are_kept_and_re_encoded_as_they_came() {
+    let extended = extended_core_only();
+    assert_eq!(&extended[..2], &[0x80, 0x14]);
+    let frame = decode_frame(&extended).unwrap().frame;
+    assert_eq!(
+        frame.extension_additions,
+        Some(vec![Some(vec![0xAA, 0xBB]), None, Some(vec![1, 2, 3])])
+    );
+    assert_eq!(
+        hex::encode(encode_frame(&frame).unwrap()),
+        hex::encode(&extended)
+    );
+    // Through the JSON form too, as `vrbridge decode | vrbridge encode` runs.
+    let json = serde_json::to_string(&frame).unwrap();
+    assert!(
+        json.ends_with(r#","extensionAdditions":["AABB",null,"010203"]}"#),
+        "{json}"
+    );
+    let back: MessageFrame = serde_json::from_str(&json).unwrap();
+    assert_eq!(encode_frame(&back).unwrap(), extended);
+    // A frame without them has no such field.
+    let plain = decode_frame(&core_only()).unwrap().frame;
+    assert!(!serde_json::to_string(&plain).unwrap().contains("extension"));
 }
 
 #[test]
@@ -87,11 +116,13 @@ fn ieee1609_long_length_form_is_read() {
 #[test]
 fn ieee1609_signed_data_yields_the_frame_inside() {
     // version, signedData, hashId sha256, SignedDataPayload preamble (data
-    // present), the unsecured data, then header info, signer and a signature
-    // that are not parsed.
+    // present), the unsecured data, then header info (psid 0x20 and a
+    // generation time), a digest signer and an ECDSA P-256 signature.
     let mut signed = vec![0x03, 0x81, 0x00, 0x40];
     signed.extend(wrap_ieee1609_unsecured(&core_only()));
-    signed.extend([0x40, 0x01, 0x20, 0x80, 0x00, 0x01, 0x02, 0x03, 0x80, 0x82]);
+    signed.extend([0x40, 0x01, 0x20, 0, 0, 0, 0, 0, 0, 0, 1]);
+    signed.extend([0x80, 1, 2, 3, 4, 5, 6, 7, 8]);
+    signed.extend([0x80, 0x82]);
     signed.extend([0x5Au8; 64]);
     let found: Vec<_> = frames(&signed).collect::<Result<_, _>>().unwrap();
     assert_eq!(found.len(), 1);
@@ -241,5 +272,21 @@ fn values_outside_their_range_are_invalid_not_passed_on() {
             assert!(detail.contains("32767"), "{detail}");
         }
         other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_bitmap_of_more_than_64_additions_round_trips() {
+    // Found by the fuzzer: the reader took a 129-entry bitmap (its length
+    // in the long normally-small form) that the writer then refused.
+    let mut frame = decode_frame(&core_only()).unwrap().frame;
+    for count in [64, 65, 129, 300, 70_000] {
+        let mut additions = vec![None; count];
+        additions[count - 1] = Some(vec![0x5A]);
+        frame.extension_additions = Some(additions);
+        let bytes = encode_frame(&frame).unwrap();
+        let back = decode_frame(&bytes).unwrap();
+        assert_eq!(back.frame, frame, "{count}");
+        assert_eq!(back.consumed, bytes.len(), "{count}");
     }
 }
