@@ -33,6 +33,8 @@ echo "== cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --workspace
+echo "== the fuzz target builds (stable; cargo fuzz runs it, see README)"
+cargo build --quiet --manifest-path encoder/fuzz/Cargo.toml
 echo "== cross-check against asn1tools and pycrate"
 cargo build --quiet --bin vrbridge
 "$VENV/bin/python" encoder/crosscheck/crosscheck.py --vrbridge target/debug/vrbridge

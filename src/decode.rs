@@ -465,7 +465,8 @@ fn decode_input(
         .take(READ_BUFFER as u64)
         .read_to_end(&mut prefix)?;
     // The content decides (a JSON export named like its log is JSON); the
-    // name only tells the log's kind where the layouts agree.
+    // name tells the log's kind where the layouts agree, and names a
+    // damaged log that no layout fits.
     let is_ode = matches!(
         recordings::detect(name, &prefix),
         Some(recordings::Format::OdeBsmTx | recordings::Format::OdeRxMsg)

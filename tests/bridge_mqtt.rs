@@ -1,6 +1,6 @@
 //! `vrbridge bridge` over MQTT: with its embedded broker, and with a real
 //! mosquitto that the test starts, kills and restarts mid-run. Topics per
-//! DESIGN.md, payloads bare UPER frames, the car's BSMs taken in, and after
+//! ARCHITECTURE.md, payloads bare UPER frames, the car's BSMs taken in, and after
 //! the broker comes back no stale backlog is replayed.
 
 mod bridge_support;

@@ -152,7 +152,22 @@ fn a_json_file_named_like_an_ode_log_is_read_as_json() {
     ]);
     let out = vrbridge(&["decode", "--units", log.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert_eq!(text(&out.stdout), text(&once.stdout));
+    // The log's own time and position ("log") come on top of the frames.
+    assert_eq!(without_log(&out.stdout), without_log(&once.stdout));
+}
+
+/// The JSON lines of `stdout` without their ODE `log` object.
+fn without_log(stdout: &[u8]) -> Vec<serde_json::Value> {
+    text(stdout)
+        .lines()
+        .map(|line| {
+            let mut v: serde_json::Value = serde_json::from_str(line).unwrap();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("log");
+            }
+            v
+        })
+        .collect()
 }
 
 /// An ODE JSON record of the raw envelope: the 1609.2 data as hex.

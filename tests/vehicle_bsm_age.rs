@@ -115,8 +115,14 @@ fn fresh_stale_future_and_untimed_bsms_are_told_apart() {
     assert_about(stale, sent[1], "stale", &s);
     assert_about(future, sent[2], "future", &s);
     assert_about(untimed, sent[3], "untimed", &s);
-    // Only the fresh ones reached the head unit (they carry no VR tag).
-    assert_eq!(s["head_unit"]["bsm_untagged"].as_u64(), Some(fresh), "{s}");
+    // Only the fresh ones reached the head unit (real vehicles' BSMs: no
+    // VR tag is read from them).
+    let hu = &s["head_unit"];
+    let reached: u64 = ["bsm_accepted", "bsm_untagged", "bsm_not_virtual"]
+        .iter()
+        .map(|k| hu[k].as_u64().unwrap())
+        .sum();
+    assert_eq!(reached, fresh, "{s}");
 
     let age = &s["bsm_age"];
     eprintln!("fresh {fresh}, stale {stale}, future {future}, untimed {untimed}; bsm_age {age}");

@@ -1,6 +1,6 @@
 //! A virtual vehicle's state → its BSM: stable TemporaryID, per-vehicle
 //! msgCnt, WGS84 position through the origin, speed, heading, acceleration,
-//! and the VR tag in elevation and size (DESIGN.md, "VR packing").
+//! and the VR tag in elevation and size (ARCHITECTURE.md, "VR packing").
 //!
 //! Because size carries the tag, the vehicle's physical length and width
 //! are not sent; the car takes the scenario's vehicle size for every

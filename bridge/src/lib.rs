@@ -1,4 +1,4 @@
-//! The bridge between a traffic simulator and the car (DESIGN.md).
+//! The bridge between a traffic simulator and the car (ARCHITECTURE.md).
 //!
 //! Each step the bridge advances the simulator, turns every virtual vehicle
 //! into a J2735 BSM and sends it on every configured transport; every BSM

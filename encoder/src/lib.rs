@@ -3,7 +3,7 @@
 //! - [`raw`]: every field as its wire integer, named as J2735 names it; the
 //!   JSON form of `vrbridge decode` / `encode`; exact round trips.
 //! - [`Bsm`]: the same message in SI units, "unavailable" as `None`.
-//! - [`VrTag`]: the coordination data packed into elev / size (DESIGN.md).
+//! - [`VrTag`]: the coordination data packed into elev / size (ARCHITECTURE.md).
 //! - [`is_virtual_id`]: the TemporaryIDs reserved for virtual vehicles.
 //! - [`frames`]: every BSM in a buffer, bare or in 1609.2 / WSMP envelopes;
 //!   [`messages`]: the same, with the frames of other messages (MAP, SPaT,

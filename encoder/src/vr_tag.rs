@@ -1,5 +1,5 @@
 //! The VR packing: a virtual vehicle's BSM carries its coordination data in
-//! three fields the car would otherwise ignore (DESIGN.md, "VR packing"):
+//! three fields the car would otherwise ignore (ARCHITECTURE.md, "VR packing"):
 //!
 //! | BSM field     | carries                                        | scale  | none  |
 //! |---------------|------------------------------------------------|--------|-------|

@@ -85,7 +85,14 @@ pub fn detect(file_name: Option<&str>, prefix: &[u8]) -> Option<Format> {
     if is_text(prefix) {
         return Some(Format::HexLines);
     }
-    Some(Format::RawBinary)
+    // Binary that fits no layout but is named like an ODE log is one with
+    // damage near its start: its reader resyncs, or says why each layout
+    // failed, which helps more than a raw-frame scan.
+    match file_name.and_then(LogKind::from_file_name) {
+        Some(LogKind::RxMsg) => Some(Format::OdeRxMsg),
+        Some(_) => Some(Format::OdeBsmTx),
+        None => Some(Format::RawBinary),
+    }
 }
 
 /// gzip's magic.

@@ -1,5 +1,5 @@
 //! Thin tokio I/O shells shared by the bridge and the head unit, so there is
-//! one implementation of each transport (DESIGN.md, "Workspace").
+//! one implementation of each transport (ARCHITECTURE.md, "Crates").
 //!
 //! - [`UdpTx`]: one datagram per frame to an OBU/RSU, [`Framing::Raw`] (bare
 //!   UPER MessageFrame) or [`Framing::Ifm`] (RSU 4.1 Immediate Forward text).
@@ -11,7 +11,7 @@
 //!   `mqtt://` or `mqtts://` with rustls on ring) that reconnects with backoff and never replays a stale backlog; its
 //!   queues are bounded and the newest message wins.
 //! - [`EmbeddedBroker`]: an MQTT broker (rumqttd) on loopback for bench runs.
-//! - [`topics`]: the topic names of DESIGN.md.
+//! - [`topics`]: the topic names of ARCHITECTURE.md.
 //!
 //! Nothing here thinks: bytes in, bytes out, counters.
 

@@ -1,4 +1,4 @@
-//! MQTT topic names (DESIGN.md, "MQTT"): `<prefix>/bsm/virtual/<id>` from
+//! MQTT topic names (ARCHITECTURE.md, "Wire conventions"): `<prefix>/bsm/virtual/<id>` from
 //! the bridge to the car, `<prefix>/bsm/ego/<id>` from the car to the
 //! bridge; `<id>` is the TemporaryID in upper-case hex.
 

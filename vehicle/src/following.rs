@@ -13,7 +13,7 @@
 //! Positions are front bumpers, as the simulator and the bridge report them
 //! (the gap subtracts the other vehicle's length). Its length cannot come
 //! from its BSM: a virtual vehicle's BSM carries the distance to its merging
-//! zone in the length field (see DESIGN.md, VR packing), so it is configured.
+//! zone in the length field (see ARCHITECTURE.md, VR packing), so it is configured.
 
 use crate::route::Route;
 use crate::traffic::insert_bounded;

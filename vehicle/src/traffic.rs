@@ -219,7 +219,7 @@ mod tests {
         let now_ms = 1_702_566_000_000;
         let mut t = Traffic::default();
         assert_eq!(
-            t.on_bsm(&bsm(9, Some(1), 20.0, 2.0, 0), [0, 0, 0, 9], now_ms),
+            t.on_bsm(&bsm(9, Some(1), 20.0, 2.0, 0), [0x56, 0, 0, 9], now_ms),
             Err(Ignored::Own)
         );
         t.on_bsm(&bsm(1, Some(1), 20.0, 2.0, 0), [9; 4], now_ms)
