@@ -37,4 +37,4 @@ echo "== the fuzz target builds (stable; cargo fuzz runs it, see README)"
 cargo build --quiet --manifest-path encoder/fuzz/Cargo.toml
 echo "== cross-check against asn1tools and pycrate"
 cargo build --quiet --bin vrbridge
-"$VENV/bin/python" encoder/crosscheck/crosscheck.py --vrbridge target/debug/vrbridge
+"$VENV/bin/python" encoder/crosscheck/crosscheck.py --vrbridge "${CARGO_TARGET_DIR:-target}/debug/vrbridge"

@@ -200,7 +200,7 @@ fn messageframe_extension_additions_survive_decode_and_encode() {
         .collect();
     bits.replace_range(0..1, "1");
     bits.push_str(&format!("0{:06b}1{:08b}{:08b}{:08b}", 0, 2, 0xAA, 0xBB));
-    while bits.len() % 8 != 0 {
+    while !bits.len().is_multiple_of(8) {
         bits.push('0');
     }
     let extended: String = (0..bits.len() / 8)
