@@ -161,7 +161,7 @@ impl Default for OriginConfig {
 }
 
 /// The bsm section.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BsmConfig {
     /// First byte of every virtual vehicle's TemporaryID; must lie in the

@@ -15,7 +15,7 @@ use std::time::Instant;
 use transport::LogLimiter;
 
 /// Settings of the core.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CoreConfig {
     /// First byte of every virtual vehicle's TemporaryID (within
     /// [`j2735::VIRTUAL_ID_PREFIXES`]). A received BSM whose id lies in
@@ -113,11 +113,11 @@ impl<S: Simulator> BridgeCore<S> {
             sim,
             clock,
             origin,
-            config,
             builder: BsmBuilder::new(origin, config.id_prefix),
             cars: HashMap::new(),
             counters: CoreCounters::default(),
             area: config.area,
+            config,
             log: LogLimiter::default(),
             cars_log: LogLimiter::default(),
             admission_log: LogLimiter::default(),
