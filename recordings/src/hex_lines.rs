@@ -45,6 +45,7 @@ fn parse_line(number: usize, line: &str) -> Result<Record, ReadError> {
         src: unspecified(),
         dst: unspecified(),
         payload,
+        topic: None,
     })
 }
 

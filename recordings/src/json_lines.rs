@@ -1,5 +1,6 @@
 //! Our JSON-lines recording: one object per datagram,
-//! `{"time_unix_ms":..,"direction":"tx|rx","transport":"udp|mqtt","peer":"ip:port","local":"ip:port","hex":".."}`.
+//! `{"time_unix_ms":..,"direction":"tx|rx","transport":"udp|mqtt","peer":"ip:port","local":"ip:port","topic":"..","hex":".."}`
+//! (`topic` only for MQTT records that name it).
 //! `local` is ours beyond the minimum and optional on reading, so lab
 //! scripts can write the short form.
 
@@ -28,6 +29,9 @@ pub(crate) fn line_of(record: &Record) -> String {
     object.insert("transport".into(), record.transport.as_str().into());
     object.insert("peer".into(), record.peer().to_string().into());
     object.insert("local".into(), record.local().to_string().into());
+    if let Some(topic) = &record.topic {
+        object.insert("topic".into(), topic.clone().into());
+    }
     object.insert("hex".into(), hex::encode(&record.payload).into());
     serde_json::Value::Object(object).to_string()
 }
@@ -84,6 +88,7 @@ struct Line {
     transport: Option<String>,
     peer: Option<String>,
     local: Option<String>,
+    topic: Option<String>,
     hex: String,
 }
 
@@ -126,6 +131,7 @@ fn parse_line(number: usize, text: &str) -> Result<Record, ReadError> {
         src,
         dst,
         payload,
+        topic: line.topic,
     })
 }
 
@@ -162,6 +168,22 @@ mod tests {
         let line = line_of(&record);
         assert!(line.contains("\"direction\":\"tx\""), "{line}");
         assert!(line.contains("\"peer\":\"10.0.0.2:1516\""), "{line}");
+        let back: Vec<_> = reader(Stream::new(line.as_bytes())).collect();
+        assert_eq!(back, vec![Ok(record)]);
+    }
+
+    #[test]
+    fn topic_round_trip() {
+        let record = Record::rx(
+            1_702_566_000_123_000,
+            Transport::Mqtt,
+            "10.0.0.1:0".parse().unwrap(),
+            "10.0.0.2:1883".parse().unwrap(),
+            vec![0, 0x14, 1, 2],
+        )
+        .with_topic("vr/bsm/ego/0000002A");
+        let line = line_of(&record);
+        assert!(line.contains("\"topic\":\"vr/bsm/ego/0000002A\""), "{line}");
         let back: Vec<_> = reader(Stream::new(line.as_bytes())).collect();
         assert_eq!(back, vec![Ok(record)]);
     }

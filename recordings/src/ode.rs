@@ -201,6 +201,7 @@ impl<'a> LogReader<'a> {
                 src: unspecified(),
                 dst: unspecified(),
                 payload,
+                topic: None,
             },
             log: LogMeta {
                 record: self.record,

@@ -104,6 +104,7 @@ fn record_of(value: &Value) -> Result<Record, String> {
         src: unspecified(),
         dst: unspecified(),
         payload,
+        topic: None,
     })
 }
 

@@ -46,6 +46,19 @@ impl Skipped {
     }
 }
 
+/// The MQTT topic of a comment such as `direction=rx transport=mqtt
+/// topic=vrbridge/bsm/ego/0000002A`: everything after `topic=`, which the
+/// writer puts last, since a topic may hold spaces.
+fn topic_of(comment: Option<&str>) -> Option<String> {
+    let comment = comment?;
+    let at = if comment.starts_with("topic=") {
+        0
+    } else {
+        comment.find(" topic=")? + 1
+    };
+    Some(comment[at + "topic=".len()..].to_string())
+}
+
 /// Direction and transport from a comment such as `direction=rx transport=mqtt`.
 fn from_comment(comment: Option<&str>) -> (Option<Direction>, Transport) {
     let mut direction = None;
@@ -111,6 +124,7 @@ impl<S: PacketSource> Iterator for PacketRecords<S> {
                         src: udp.src,
                         dst: udp.dst,
                         payload: udp.payload.to_vec(),
+                        topic: topic_of(packet.comment),
                     }));
                 }
                 // A WSM's end is known only from its own header: a cut packet
@@ -125,6 +139,7 @@ impl<S: PacketSource> Iterator for PacketRecords<S> {
                         src: unspecified(),
                         dst: unspecified(),
                         payload: wsm.to_vec(),
+                        topic: None,
                     }));
                 }
                 Err(NotUdp::Short) if cut => return snapped(),
@@ -172,6 +187,16 @@ impl Endian {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn comment_topic_is_the_rest() {
+        assert_eq!(
+            topic_of(Some("direction=rx transport=mqtt topic=a b/c")),
+            Some("a b/c".to_string())
+        );
+        assert_eq!(topic_of(Some("direction=rx transport=mqtt")), None);
+        assert_eq!(topic_of(None), None);
+    }
 
     #[test]
     fn comment_words() {

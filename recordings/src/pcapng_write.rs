@@ -19,15 +19,21 @@ const OPT_IF_TSRESOL: u16 = 9;
 const SNAPLEN: u32 = 262_144;
 
 /// The comment of a packet: `direction=tx transport=udp`, the words the
-/// reader looks for. A record without a direction gets only the transport.
+/// reader looks for, then `topic=T` for a record that names its MQTT topic.
+/// A record without a direction gets only the transport.
 pub(crate) fn comment_of(record: &Record) -> String {
-    match record.direction {
+    let words = match record.direction {
         Some(d) => format!(
             "direction={} transport={}",
             d.as_str(),
             record.transport.as_str()
         ),
         None => format!("transport={}", record.transport.as_str()),
+    };
+    // Last, as it may hold spaces: the reader takes the rest of the comment.
+    match &record.topic {
+        Some(topic) => format!("{words} topic={topic}"),
+        None => words,
     }
 }
 
@@ -169,6 +175,7 @@ mod tests {
             src: unspecified(),
             dst: unspecified(),
             payload: vec![0, 0x14],
+            topic: None,
         };
         let block = packet_block(&record);
         let packet = &block[28..28 + 14 + 20 + 8 + 2];

@@ -90,6 +90,7 @@ impl<'a> RawFrames<'a> {
                         src: unspecified(),
                         dst: unspecified(),
                         payload: self.buf[found.frame_range].to_vec(),
+                        topic: None,
                     }));
                 }
                 Err(e) if e.offset >= limit => {

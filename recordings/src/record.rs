@@ -85,6 +85,8 @@ pub struct Record {
     pub dst: SocketAddr,
     /// The datagram's bytes.
     pub payload: Vec<u8>,
+    /// The MQTT topic it was published on, for MQTT records that name it.
+    pub topic: Option<String>,
 }
 
 /// `0.0.0.0:0`: the address of a record whose source gave none.
@@ -108,6 +110,7 @@ impl Record {
             src: local,
             dst: peer,
             payload,
+            topic: None,
         }
     }
 
@@ -126,7 +129,14 @@ impl Record {
             src: peer,
             dst: local,
             payload,
+            topic: None,
         }
+    }
+
+    /// The record with the MQTT topic it was published on.
+    pub fn with_topic(mut self, topic: impl Into<String>) -> Record {
+        self.topic = Some(topic.into());
+        self
     }
 
     /// The other end: the destination of a sent datagram, else the source.
