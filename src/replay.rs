@@ -1,6 +1,8 @@
-//! `vrbridge replay`: a recording played back to UDP at its original timing
-//! (scaled by `--speed`), each J2735 frame as one datagram, bare or as an
-//! RSU 4.1 Immediate Forward message. The schedule is computed from the
+//! `vrbridge replay`: a recording played back at its original timing (scaled
+//! by `--speed`) to UDP, each J2735 frame as one datagram, bare or as an
+//! RSU 4.1 Immediate Forward message, or to an MQTT broker, each frame as
+//! one QoS 0 publish on the topic it was recorded on (else the project's
+//! `<prefix>/bsm/virtual|ego/<id>`). The schedule is computed from the
 //! start (recordings::pacing), so late sends never accumulate into drift.
 //! The recording is read one record at a time; a damaged record is
 //! reported, counted, and the replay goes on.
@@ -11,7 +13,10 @@ use recordings::pacing::{Pacer, Window};
 use recordings::{frames_of, read_from, sniff, Format, ReadError, Record};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+use transport::{topics, EmbeddedBroker, MqttLink, MqttUrl};
 
 /// How each frame goes on the wire.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -22,15 +27,46 @@ pub enum Framing {
     Ifm,
 }
 
+/// Whose frames to play, told by the BSM's TemporaryID.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Direction {
+    /// What the bridge sent: BSMs of virtual vehicles (reserved TemporaryIDs).
+    Virtual,
+    /// What the car sent: BSMs outside the reserved range.
+    Car,
+    /// Every frame, BSM or not.
+    All,
+}
+
 /// Arguments of `vrbridge replay`.
 #[derive(clap::Args)]
 pub struct ReplayArgs {
     /// The recording: pcap, pcapng, JSON lines, ODE JSON, hex lines, ODE
     /// bsmTx/rxMsg log, raw binary frames (told by content, not name).
     file: String,
-    /// Where to send: udp://HOST:PORT.
+    /// Where to send: udp://HOST:PORT, mqtt://[USER[:PASS]@]HOST[:PORT],
+    /// mqtts://HOST[:PORT][?ca=FILE], or `embedded` (a broker of its own on
+    /// 127.0.0.1:--broker-port).
     #[arg(long)]
     to: String,
+    /// MQTT: publish every frame on this topic instead of the recorded one.
+    #[arg(long)]
+    topic: Option<String>,
+    /// MQTT: the topic prefix for frames recorded without a topic, sent on
+    /// PREFIX/bsm/virtual/ID (virtual TemporaryIDs) or PREFIX/bsm/ego/ID.
+    #[arg(long, default_value = transport::topics::DEFAULT_PREFIX)]
+    prefix: String,
+    /// `--to embedded`: the port of the broker on 127.0.0.1 (0: a free one,
+    /// said in the log).
+    #[arg(long, default_value_t = 1883)]
+    broker_port: u16,
+    /// Seconds to wait after connecting before the first frame, e.g. for
+    /// subscribers of `--to embedded` to connect.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    delay: f64,
+    /// Only the frames the bridge sent (virtual), or the car sent (car).
+    #[arg(long, value_enum, default_value = "all")]
+    direction: Direction,
     /// Datagram framing.
     #[arg(long, value_enum, default_value = "raw")]
     framing: Framing,
@@ -57,6 +93,10 @@ pub struct ReplayArgs {
 struct Item {
     time_unix_us: Option<i64>,
     frame: Vec<u8>,
+    /// The BSM's TemporaryID; `None` for other messages.
+    bsm_id: Option<[u8; 4]>,
+    /// The MQTT topic it was recorded on.
+    topic: Option<String>,
 }
 
 /// Why frames of the recording are not sent.
@@ -64,12 +104,13 @@ struct Item {
 struct Skips {
     outside_window: usize,
     other_id: usize,
+    other_direction: usize,
     undecodable: usize,
 }
 
 impl Skips {
     fn total(&self) -> usize {
-        self.outside_window + self.other_id + self.undecodable
+        self.outside_window + self.other_id + self.other_direction + self.undecodable
     }
 }
 
@@ -83,15 +124,17 @@ const UNIX_TIME_MIN_S: f64 = 1e9;
 struct Selector {
     window: Window,
     id: Option<[u8; 4]>,
+    direction: Direction,
     first_us: Option<i64>,
     skips: Skips,
 }
 
 impl Selector {
-    fn new(window: Window, id: Option<[u8; 4]>) -> Selector {
+    fn new(window: Window, id: Option<[u8; 4]>, direction: Direction) -> Selector {
         Selector {
             window,
             id,
+            direction,
             first_us: None,
             skips: Skips::default(),
         }
@@ -139,10 +182,14 @@ impl Selector {
                 self.skips.outside_window += 1;
             } else if self.id.is_some_and(|id| bsm_id != Some(id)) {
                 self.skips.other_id += 1;
+            } else if !self.direction.keeps(bsm_id) {
+                self.skips.other_direction += 1;
             } else {
                 items.push(Item {
                     time_unix_us: record.time_unix_us,
                     frame: record.payload[range].to_vec(),
+                    bsm_id,
+                    topic: record.topic.clone(),
                 });
             }
         }
@@ -150,10 +197,26 @@ impl Selector {
     }
 }
 
+impl Direction {
+    /// Whether a frame (of this BSM id, `None` for other messages) is played.
+    fn keeps(self, bsm_id: Option<[u8; 4]>) -> bool {
+        match self {
+            Direction::All => true,
+            Direction::Virtual => bsm_id.is_some_and(j2735::is_virtual_id),
+            Direction::Car => bsm_id.is_some_and(|id| !j2735::is_virtual_id(id)),
+        }
+    }
+}
+
 /// The frames of `records` to play, in order, and why the others are not.
 #[cfg(test)]
-fn select(records: &[Record], window: Window, id: Option<[u8; 4]>) -> (Vec<Item>, Skips) {
-    let mut selector = Selector::new(window, id);
+fn select(
+    records: &[Record],
+    window: Window,
+    id: Option<[u8; 4]>,
+    direction: Direction,
+) -> (Vec<Item>, Skips) {
+    let mut selector = Selector::new(window, id, direction);
     let items = records.iter().flat_map(|r| selector.frames(r)).collect();
     (items, selector.skips)
 }
@@ -219,27 +282,244 @@ fn datagram(framing: Framing, settings: &IfmSettings, frame: &[u8]) -> Vec<u8> {
     }
 }
 
+/// The broker `text` names (`embedded`, `mqtt://…`, `mqtts://…`): for
+/// `embedded` a broker of this process is started on 127.0.0.1:`broker_port`
+/// (0: a free port) and said on stderr; it lives as long as the value returned.
+pub fn mqtt_broker(
+    text: &str,
+    broker_port: u16,
+) -> anyhow::Result<(MqttUrl, Option<EmbeddedBroker>)> {
+    let url: MqttUrl = text.parse().with_context(|| format!("{text:?}"))?;
+    if !url.is_embedded() {
+        return Ok((url, None));
+    }
+    let broker = EmbeddedBroker::start(SocketAddr::from(([127, 0, 0, 1], broker_port)))
+        .context("starting the embedded MQTT broker")?;
+    eprintln!("embedded MQTT broker on mqtt://{}", broker.addr());
+    Ok((MqttUrl::tcp(broker.addr()), Some(broker)))
+}
+
+/// Where the frames go.
+enum Sink {
+    Udp {
+        socket: UdpSocket,
+        to: SocketAddr,
+        framing: Framing,
+        settings: IfmSettings,
+    },
+    Mqtt {
+        // Dropped before the runtime its tasks run on.
+        link: MqttLink,
+        _runtime: tokio::runtime::Runtime,
+        _broker: Option<EmbeddedBroker>,
+        shown: String,
+        /// `--topic`: every frame's topic.
+        topic: Option<String>,
+        prefix: String,
+        /// Publishes the link took (it counts only what it dropped itself).
+        queued: u64,
+    },
+}
+
+/// Why a frame was not sent.
+enum SendError {
+    /// The sink failed (UDP send error, MQTT broker not connected).
+    Failed(String),
+    /// MQTT: a frame recorded without a topic that is not a BSM.
+    NoTopic,
+}
+
+impl Sink {
+    /// Opens `to`: binds a UDP socket, or connects to the broker (starting
+    /// the embedded one first); a bad URL or an unreachable broker fails here.
+    fn open(args: &ReplayArgs) -> anyhow::Result<Sink> {
+        if args.to.starts_with("udp://") {
+            let to = parse_udp_url(&args.to)?;
+            let bind: SocketAddr = if to.is_ipv4() {
+                ([0, 0, 0, 0], 0).into()
+            } else {
+                (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+            };
+            // Not connected: on a connected socket an ICMP "port unreachable" from a
+            // receiver not yet up fails the next send, losing every other frame.
+            let socket = UdpSocket::bind(bind).context("binding the sending socket")?;
+            return Ok(Sink::Udp {
+                socket,
+                to,
+                framing: args.framing,
+                settings: IfmSettings::default(),
+            });
+        }
+        let mqtt = ["mqtt://", "mqtts://"]
+            .iter()
+            .any(|scheme| args.to.starts_with(scheme))
+            || args.to.eq_ignore_ascii_case("embedded");
+        if !mqtt {
+            bail!(
+                "--to {:?}: expected udp://HOST:PORT, mqtt://HOST[:PORT], mqtts://HOST[:PORT] \
+                 or embedded",
+                args.to
+            );
+        }
+        if args.framing == Framing::Ifm {
+            bail!("--framing ifm is for UDP; MQTT carries the bare frame");
+        }
+        let (url, broker) = mqtt_broker(&args.to, args.broker_port)?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .context("starting the MQTT runtime")?;
+        let client_id = format!("vrbridge-replay-{}", std::process::id());
+        let link = runtime
+            .block_on(MqttLink::connect(&url, &client_id, &[]))
+            .with_context(|| format!("connecting to {url}"))?;
+        Ok(Sink::Mqtt {
+            link,
+            _runtime: runtime,
+            _broker: broker,
+            shown: url.to_string(),
+            topic: args.topic.clone(),
+            prefix: args.prefix.clone(),
+            queued: 0,
+        })
+    }
+
+    /// Sends one frame now.
+    fn send(&mut self, item: &Item) -> Result<(), SendError> {
+        match self {
+            Sink::Udp {
+                socket,
+                to,
+                framing,
+                settings,
+            } => {
+                let bytes = datagram(*framing, settings, &item.frame);
+                socket
+                    .send_to(&bytes, *to)
+                    .map(drop)
+                    .map_err(|e| SendError::Failed(format!("send to {to} failed: {e}")))
+            }
+            Sink::Mqtt {
+                link,
+                topic,
+                prefix,
+                queued,
+                ..
+            } => {
+                let topic = match (topic, &item.topic, item.bsm_id) {
+                    (Some(forced), _, _) => forced.clone(),
+                    (None, Some(recorded), _) => recorded.clone(),
+                    (None, None, Some(id)) if j2735::is_virtual_id(id) => {
+                        topics::virtual_bsm(prefix, id)
+                    }
+                    (None, None, Some(id)) => topics::ego_bsm(prefix, id),
+                    (None, None, None) => return Err(SendError::NoTopic),
+                };
+                if link.publish(topic, item.frame.clone()) {
+                    *queued += 1;
+                    Ok(())
+                } else {
+                    Err(SendError::Failed("the MQTT broker is not connected".into()))
+                }
+            }
+        }
+    }
+
+    /// Where the frames went, for the summary.
+    fn shown(&self) -> String {
+        match self {
+            Sink::Udp { to, .. } => to.to_string(),
+            Sink::Mqtt { shown, .. } => shown.clone(),
+        }
+    }
+
+    /// Waits until the MQTT link has handed every queued publish to the
+    /// broker connection (at most `DRAIN_TIMEOUT`), and says what it
+    /// dropped; `None` for UDP.
+    fn finish(&self) -> Option<String> {
+        let Sink::Mqtt { link, queued, .. } = self else {
+            return None;
+        };
+        let deadline = Instant::now() + DRAIN_TIMEOUT;
+        let dropped = |c: &transport::MqttCounters| c.dropped_full + c.dropped_stale;
+        loop {
+            let c = link.counters();
+            if c.published + dropped(&c) >= *queued || Instant::now() >= deadline {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // QoS 0 has no acknowledgement: give the connection a moment to
+        // write what it was handed before the process ends.
+        std::thread::sleep(Duration::from_millis(200));
+        let c = link.counters();
+        Some(format!(
+            "; broker: {} published, {} dropped (queue full or waited over 500 ms), {} reconnect(s)",
+            c.published,
+            *queued - c.published.min(*queued),
+            c.disconnects
+        ))
+    }
+}
+
+/// A flag raised by SIGINT or SIGTERM, so a command that is stopped still
+/// ends its output and prints its summary; watched by a thread of its own.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let raised = stop.clone();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build();
+    let spawned = runtime.map(|runtime| {
+        std::thread::Builder::new()
+            .name("signals".into())
+            .spawn(move || {
+                runtime.block_on(async {
+                    use tokio::signal::unix::{signal, SignalKind};
+                    match signal(SignalKind::terminate()) {
+                        Ok(mut term) => tokio::select! {
+                            _ = tokio::signal::ctrl_c() => {}
+                            _ = term.recv() => {}
+                        },
+                        Err(_) => {
+                            let _ = tokio::signal::ctrl_c().await;
+                        }
+                    }
+                });
+                raised.store(true, Ordering::Release);
+            })
+    });
+    if let Err(e) = spawned {
+        // Without the watcher a signal still ends the process, only without a summary.
+        tracing::warn!(error = %e, "no signal watcher: a stop by signal prints no summary");
+    }
+    stop
+}
+
+/// Longest wait at the end of an MQTT replay for the last publishes.
+const DRAIN_TIMEOUT: Duration = Duration::from_secs(5);
+
 /// Runs the subcommand.
 pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
         bail!("--speed must be a positive number, got {}", args.speed);
+    }
+    if !(args.delay.is_finite() && args.delay >= 0.0) {
+        bail!("--delay must be zero or more seconds, got {}", args.delay);
     }
     let id = args.id.as_deref().map(parse_id).transpose()?;
     let window = Window {
         start_s: args.start,
         end_s: args.end,
     };
-    let to = parse_udp_url(&args.to)?;
+    if args.topic.is_some() && args.to.starts_with("udp://") {
+        bail!("--topic is for MQTT (--to mqtt://…, mqtts://… or embedded)");
+    }
     let (format, input) = open(&args.file)?;
-    let bind: SocketAddr = if to.is_ipv4() {
-        ([0, 0, 0, 0], 0).into()
-    } else {
-        (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
-    };
-    let socket = UdpSocket::bind(bind).context("binding the sending socket")?;
-    // Not connected: on a connected socket an ICMP "port unreachable" from a
-    // receiver not yet up fails the next send, losing every other frame.
-    let settings = IfmSettings::default();
+    let mut sink = Sink::open(&args)?;
+    let stop = stop_flag();
+    wait_until(Instant::now() + Duration::from_secs_f64(args.delay), &stop);
 
     // Lateness in microseconds, up to a minute.
     let mut lateness = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 60_000_000, 3)
@@ -247,19 +527,20 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let mut pacer = Pacer::new(args.speed);
     let mut sent = 0usize;
     let mut send_errors = 0usize;
+    let mut no_topic = 0usize;
     let mut damage = Damage::default();
     let mut first_pass_skips = Skips::default();
     let mut passes = 0u64;
     let start = Instant::now();
     let mut input = Some(input);
-    loop {
+    'passes: while !stop.load(Ordering::Acquire) {
         let this_pass = match input.take() {
             Some(i) => i,
             None => open(&args.file)?.1,
         };
         // One record at a time: the file is never in memory whole. The next
         // frame is made ready before waiting for its time.
-        let mut selector = Selector::new(window, id);
+        let mut selector = Selector::new(window, id, args.direction);
         let mut frames_in_pass = 0usize;
         for item in read_from(format, this_pass) {
             let record = match item {
@@ -273,19 +554,23 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             };
             for item in selector.frames(&record) {
                 frames_in_pass += 1;
-                let bytes = datagram(args.framing, &settings, &item.frame);
                 let due =
                     start + Duration::from_micros(pacer.due_us(item.time_unix_us).max(0) as u64);
-                wait_until(due);
-                match socket.send_to(&bytes, to) {
-                    Ok(_) => sent += 1,
-                    Err(e) => {
+                if !wait_until(due, &stop) {
+                    break 'passes;
+                }
+                match sink.send(&item) {
+                    Ok(()) => sent += 1,
+                    Err(SendError::NoTopic) => {
+                        if passes == 0 {
+                            no_topic += 1;
+                        }
+                    }
+                    Err(SendError::Failed(e)) => {
                         // A failed send (network down, buffer full) must not stop a replay.
                         send_errors += 1;
                         if send_errors == 1 {
-                            eprintln!(
-                                "warning: send to {to} failed: {e} (further failures only counted)"
-                            );
+                            eprintln!("warning: {e} (further failures only counted)");
                         }
                     }
                 }
@@ -307,23 +592,30 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         );
         pacer.next_pass();
     }
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let broker = sink.finish();
     let skips = first_pass_skips;
     if damage.count > 0 {
         eprintln!("{}: {} damaged record(s)", args.file, damage.count);
     }
+    let dropped =
+        matches!(&sink, Sink::Mqtt { link, queued, .. } if link.counters().published < *queued);
     eprintln!(
-        "sent {sent} frame(s) to {to} in {:.3} s; skipped {} ({} outside the window, {} other id, \
-         {} undecodable); {send_errors} send error(s); timing error p50 {} us, p99 {} us, max {} us",
-        start.elapsed().as_secs_f64(),
-        skips.total(),
+        "sent {sent} frame(s) to {} in {elapsed_s:.3} s; skipped {} ({} outside the window, \
+         {} other id, {} other direction, {no_topic} without a topic, {} undecodable); \
+         {send_errors} send error(s); timing error p50 {} us, p99 {} us, max {} us{}",
+        sink.shown(),
+        skips.total() + no_topic,
         skips.outside_window,
         skips.other_id,
+        skips.other_direction,
         skips.undecodable,
         lateness.value_at_quantile(0.5),
         lateness.value_at_quantile(0.99),
         lateness.max(),
+        broker.unwrap_or_default(),
     );
-    Ok(if damage.count > 0 || send_errors > 0 {
+    Ok(if damage.count > 0 || send_errors > 0 || dropped {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS
@@ -334,15 +626,26 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
 /// a sleep may overshoot by the scheduler's slack, a spin does not.
 const SPIN_BEFORE_DUE: Duration = Duration::from_micros(1500);
 
-/// Waits until `due`: sleeps most of the way, spins the rest.
-fn wait_until(due: Instant) {
-    let now = Instant::now();
-    if due > now + SPIN_BEFORE_DUE {
-        std::thread::sleep(due - now - SPIN_BEFORE_DUE);
+/// Longest sleep before looking at the stop flag again.
+const STOP_CHECK: Duration = Duration::from_millis(50);
+
+/// Waits until `due`: sleeps most of the way, spins the rest; `false` when
+/// `stop` was raised first.
+fn wait_until(due: Instant, stop: &AtomicBool) -> bool {
+    loop {
+        if stop.load(Ordering::Acquire) {
+            return false;
+        }
+        let now = Instant::now();
+        if due <= now + SPIN_BEFORE_DUE {
+            break;
+        }
+        std::thread::sleep((due - now - SPIN_BEFORE_DUE).min(STOP_CHECK));
     }
     while Instant::now() < due {
         std::hint::spin_loop();
     }
+    true
 }
 
 #[cfg(test)]
@@ -373,12 +676,18 @@ mod tests {
                 end_s: None,
             },
             None,
+            Direction::All,
         );
         assert_eq!(items.len(), 1);
         assert_eq!(items[0].time_unix_us, Some(1_000_000));
         assert_eq!(skips.outside_window, 1);
         assert_eq!(skips.undecodable, 1);
-        let (items, skips) = select(&records, Window::default(), Some([9, 9, 9, 9]));
+        let (items, skips) = select(
+            &records,
+            Window::default(),
+            Some([9, 9, 9, 9]),
+            Direction::All,
+        );
         assert!(items.is_empty());
         assert_eq!(skips.other_id, 2);
         let records: Vec<Record> = [1_702_563_600_000_000, 1_702_563_601_000_000]
@@ -388,9 +697,20 @@ mod tests {
             start_s: Some(1_702_563_600.5),
             end_s: None,
         };
-        let (items, _) = select(&records, absolute, None);
+        let (items, _) = select(&records, absolute, None, Direction::All);
         assert_eq!(items.len(), 1);
         assert_eq!(items[0].time_unix_us, Some(1_702_563_601_000_000));
+    }
+
+    #[test]
+    fn direction_by_reserved_ids() {
+        let (virtual_id, car_id) = (Some([0x56, 0, 0, 1]), Some([0, 0, 0, 0x2a]));
+        assert!(Direction::Virtual.keeps(virtual_id));
+        assert!(!Direction::Virtual.keeps(car_id));
+        assert!(Direction::Car.keeps(car_id));
+        assert!(!Direction::Car.keeps(virtual_id));
+        assert!(!Direction::Car.keeps(None) && !Direction::Virtual.keeps(None));
+        assert!(Direction::All.keeps(None));
     }
 
     #[test]
