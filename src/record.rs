@@ -1,15 +1,20 @@
-//! `vrbridge record`: UDP datagrams received on a socket, written as a
-//! pcapng (or, for a `.jsonl` file, JSON lines). No datagram waits in the
-//! buffer longer than 50 ms, and the loop wakes for the flush when it is
-//! due, so a recorder killed with SIGKILL leaves a readable file holding
-//! every datagram received up to 100 ms before the kill.
+//! `vrbridge record`: UDP datagrams received on one or more sockets and
+//! MQTT messages of topic filters on a broker, all into one pcapng (or, for
+//! a `.jsonl` file, JSON lines), each with its source, time and (MQTT) topic.
+//! Each source has a thread of its own that stamps the time on receipt; one
+//! writer takes them in. No datagram waits in the buffer longer than 50 ms,
+//! and the loop wakes for the flush when it is due, so a recorder killed
+//! with SIGKILL leaves a readable file holding every datagram received up to
+//! 100 ms before the kill.
 
-use crate::replay::parse_udp_url;
-use anyhow::Context;
+use crate::replay::{mqtt_broker, parse_udp_url, stop_flag};
+use anyhow::{bail, Context};
 use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record, Transport};
-use std::net::UdpSocket;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::process::ExitCode;
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use transport::MqttLink;
 
 /// Longest sleep in the receive loop, µs: bounds how late `--duration` ends.
 const IDLE_WAKE_US: i64 = 50_000;
@@ -17,15 +22,81 @@ const IDLE_WAKE_US: i64 = 50_000;
 /// Arguments of `vrbridge record`.
 #[derive(clap::Args)]
 pub struct RecordArgs {
-    /// Where to listen: udp://ADDR:PORT.
+    /// Where to listen: udp://ADDR:PORT; several comma-separated, or the
+    /// flag given again.
+    #[arg(long, value_delimiter = ',')]
+    listen: Vec<String>,
+    /// An MQTT broker to record from: mqtt://[USER[:PASS]@]HOST[:PORT],
+    /// mqtts://HOST[:PORT][?ca=FILE], or `embedded` (a broker of its own on
+    /// 127.0.0.1:--broker-port). May be given with --listen.
     #[arg(long)]
-    listen: String,
+    mqtt: Option<String>,
+    /// MQTT topic filters to subscribe to (`+`, `#` wildcards); several
+    /// comma-separated, or the flag given again.
+    #[arg(long, value_delimiter = ',', default_value = "#", requires = "mqtt")]
+    topic: Vec<String>,
+    /// `--mqtt embedded`: the port of the broker on 127.0.0.1 (0: a free one,
+    /// said in the log).
+    #[arg(long, default_value_t = 1883)]
+    broker_port: u16,
     /// The recording to write: FILE.pcapng, or FILE.jsonl for JSON lines.
     #[arg(long)]
     out: String,
     /// Stop after this many seconds (default: until killed).
     #[arg(long)]
     duration: Option<f64>,
+}
+
+/// What a source thread hands the writer.
+enum Event {
+    /// A datagram or message from source number `.0`.
+    Received(usize, Record),
+    /// Source `.0` cannot go on.
+    Failed(usize, String),
+}
+
+/// Receives on `socket` until the writer is gone.
+fn receive_udp(index: usize, socket: UdpSocket, events: mpsc::Sender<Event>) {
+    let local = match socket.local_addr() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = events.send(Event::Failed(index, e.to_string()));
+            return;
+        }
+    };
+    let mut buffer = vec![0u8; 65_536];
+    loop {
+        let event = match socket.recv_from(&mut buffer) {
+            Ok((len, peer)) => {
+                let now = crate::wall_clock::unix_us();
+                let record = Record::rx(now, Transport::Udp, local, peer, buffer[..len].to_vec());
+                Event::Received(index, record)
+            }
+            // Errors a datagram socket reports for an earlier send, or a
+            // signal: not the end of the source.
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::Interrupted
+                        | std::io::ErrorKind::ConnectionRefused
+                        | std::io::ErrorKind::ConnectionReset
+                ) =>
+            {
+                continue
+            }
+            Err(e) => Event::Failed(index, format!("receiving: {e}")),
+        };
+        let failed = matches!(event, Event::Failed(..));
+        if events.send(event).is_err() || failed {
+            return;
+        }
+    }
+}
+
+/// One source of the recording, for the summary.
+struct Source {
+    shown: String,
+    count: usize,
 }
 
 /// Either writer, chosen by the file's extension.
@@ -66,9 +137,70 @@ impl Writer {
 
 /// Runs the subcommand.
 pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
-    let listen = parse_udp_url(&args.listen)?;
-    let socket = UdpSocket::bind(listen).with_context(|| format!("binding {listen}"))?;
-    let local = socket.local_addr()?;
+    if args.listen.is_empty() && args.mqtt.is_none() {
+        bail!("nothing to record: give --listen udp://ADDR:PORT and/or --mqtt URL");
+    }
+    let (events, inbox) = mpsc::channel::<Event>();
+    let mut sources = Vec::new();
+    // Every socket is bound and the broker connected before the file is
+    // made: a bad address or an unreachable broker is said at once.
+    let mut sockets = Vec::new();
+    for text in &args.listen {
+        let listen = parse_udp_url(text)?;
+        let socket = UdpSocket::bind(listen).with_context(|| format!("binding {listen}"))?;
+        sources.push(Source {
+            shown: format!("udp://{}", socket.local_addr()?),
+            count: 0,
+        });
+        sockets.push(socket);
+    }
+    // Kept until the end: the broker and the link's tasks live as long.
+    let mut mqtt = None;
+    if let Some(text) = &args.mqtt {
+        let (url, broker) = mqtt_broker(text, args.broker_port)?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .context("starting the MQTT runtime")?;
+        let client_id = format!("vrbridge-record-{}", std::process::id());
+        let mut link = runtime
+            .block_on(MqttLink::connect(&url, &client_id, &args.topic))
+            .with_context(|| format!("connecting to {url}"))?;
+        // The broker's address stands for the sender, as the bridge records it.
+        let broker_addr = (url.host.as_str(), url.port)
+            .to_socket_addrs()
+            .ok()
+            .and_then(|mut a| a.next())
+            .unwrap_or_else(|| SocketAddr::from(([0, 0, 0, 0], 0)));
+        let local = SocketAddr::from(([0, 0, 0, 0], 0));
+        let index = sources.len();
+        sources.push(Source {
+            shown: format!("{url} {}", args.topic.join(",")),
+            count: 0,
+        });
+        let events = events.clone();
+        runtime.spawn(async move {
+            while let Some((topic, payload)) = link.recv().await {
+                let now = crate::wall_clock::unix_us();
+                let record =
+                    Record::rx(now, Transport::Mqtt, local, broker_addr, payload).with_topic(topic);
+                if events.send(Event::Received(index, record)).is_err() {
+                    return;
+                }
+            }
+        });
+        mqtt = Some((runtime, broker));
+    }
+    for (index, socket) in sockets.into_iter().enumerate() {
+        let events = events.clone();
+        std::thread::Builder::new()
+            .name(format!("record-udp-{index}"))
+            .spawn(move || receive_udp(index, socket, events))
+            .context("starting a receiving thread")?;
+    }
+    drop(events);
+
     let file =
         std::fs::File::create(&args.out).with_context(|| format!("creating {}", args.out))?;
     let mut writer = if args.out.ends_with(".jsonl") || args.out.ends_with(".json") {
@@ -79,44 +211,53 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let deadline = args
         .duration
         .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
-    eprintln!("recording udp://{local} to {}", args.out);
-    let mut buffer = vec![0u8; 65_536];
+    let shown: Vec<&str> = sources.iter().map(|s| s.shown.as_str()).collect();
+    eprintln!("recording {} to {}", shown.join(" and "), args.out);
     let mut count = 0usize;
-    let mut timeout = Duration::ZERO;
-    while deadline.is_none_or(|d| Instant::now() < d) {
+    let mut failure = None;
+    let stop = stop_flag();
+    while deadline.is_none_or(|d| Instant::now() < d)
+        && !stop.load(std::sync::atomic::Ordering::Acquire)
+    {
         // Wake when the buffered records' flush is due, not on a fixed
         // period: a fixed wake-up adds up to its period to their wait.
-        let wanted = match writer.flush_due_us() {
+        let wait = match writer.flush_due_us() {
             Some(due) => {
                 let left_us = due.saturating_sub(crate::wall_clock::unix_us());
-                // Whole milliseconds, so the timeout changes (a system call) rarely.
-                Duration::from_millis((left_us / 1000).clamp(1, IDLE_WAKE_US / 1000) as u64)
+                Duration::from_micros(left_us.clamp(1000, IDLE_WAKE_US) as u64)
             }
             None => Duration::from_micros(IDLE_WAKE_US as u64),
         };
-        if wanted != timeout {
-            socket.set_read_timeout(Some(wanted))?;
-            timeout = wanted;
-        }
-        match socket.recv_from(&mut buffer) {
-            Ok((len, peer)) => {
-                let now = crate::wall_clock::unix_us();
-                let record = Record::rx(now, Transport::Udp, local, peer, buffer[..len].to_vec());
-                writer.write(&record, now)?;
+        match inbox.recv_timeout(wait) {
+            Ok(Event::Received(index, record)) => {
+                writer.write(&record, crate::wall_clock::unix_us())?;
+                sources[index].count += 1;
                 count += 1;
             }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                writer.tick(crate::wall_clock::unix_us())?;
+            Ok(Event::Failed(index, reason)) => {
+                failure = Some(format!("{}: {reason}", sources[index].shown));
+                break;
             }
-            Err(e) => return Err(e).context("receiving"),
+            Err(mpsc::RecvTimeoutError::Timeout) => writer.tick(crate::wall_clock::unix_us())?,
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                failure = Some("every source has ended".into());
+                break;
+            }
         }
     }
     writer.finish()?;
-    eprintln!("recorded {count} datagram(s) to {}", args.out);
+    drop(mqtt);
+    let per_source: Vec<String> = sources
+        .iter()
+        .map(|s| format!("{} from {}", s.count, s.shown))
+        .collect();
+    eprintln!(
+        "recorded {count} datagram(s) to {} ({})",
+        args.out,
+        per_source.join(", ")
+    );
+    if let Some(reason) = failure {
+        bail!("recording stopped: {reason}");
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,207 @@
+//! `vrbridge record` from several sources at once: two UDP sockets and an
+//! MQTT topic filter on a real mosquitto, into one pcapng that tshark reads
+//! with every frame, and into JSON lines that keep each MQTT message's topic.
+
+mod bridge_support;
+
+use bridge_support::{free_tcp_port, mosquitto_binary, temp_path};
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use transport::{MqttLink, MqttUrl};
+
+/// Datagrams sent to each source.
+const EACH: usize = 5;
+
+struct Mosquitto(Child);
+
+impl Mosquitto {
+    fn start(port: u16) -> Mosquitto {
+        let conf = temp_path(&format!("record-mosquitto-{port}.conf"));
+        std::fs::write(
+            &conf,
+            format!("listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n"),
+        )
+        .unwrap();
+        let child = Command::new(mosquitto_binary())
+            .arg("-c")
+            .arg(&conf)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("mosquitto starts");
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(
+                Instant::now() < deadline,
+                "mosquitto did not listen on {port}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Mosquitto(child)
+    }
+}
+
+impl Drop for Mosquitto {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn bsm(n: usize) -> Vec<u8> {
+    j2735::Bsm {
+        temporary_id: [0, 0, 0, n as u8],
+        sec_mark_ms: Some(n as u16),
+        latitude_deg: Some(42.3),
+        longitude_deg: Some(-83.7),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+/// Runs a recorder on two UDP sockets and `lab/bsm/+` of the broker on
+/// `port`, sends `EACH` datagrams to each source (and one MQTT message
+/// outside the filter), and returns the recorder's stderr once it ended.
+async fn record_three_sources(out: &Path, port: u16) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args([
+            "record",
+            "--listen",
+            "udp://127.0.0.1:0,udp://127.0.0.1:0",
+            "--mqtt",
+            &format!("mqtt://127.0.0.1:{port}"),
+            "--topic",
+            "lab/bsm/+",
+            "--duration",
+            "3",
+            "--out",
+        ])
+        .arg(out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut log = String::new();
+    let line = loop {
+        let mut line = String::new();
+        assert!(
+            stderr.read_line(&mut line).unwrap() > 0,
+            "recorder ended: {log}"
+        );
+        log.push_str(&line);
+        if line.starts_with("recording ") {
+            break line;
+        }
+    };
+    let udp: Vec<SocketAddr> = line
+        .split_whitespace()
+        .filter_map(|w| w.strip_prefix("udp://"))
+        .map(|a| a.parse().unwrap())
+        .collect();
+    assert_eq!(udp.len(), 2, "{line}");
+    let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let url = MqttUrl::tcp(SocketAddr::from(([127, 0, 0, 1], port)));
+    let publisher = MqttLink::connect(&url, "record-test-pub", &[])
+        .await
+        .unwrap();
+    for n in 0..EACH {
+        for addr in &udp {
+            sender.send_to(&bsm(n), addr).unwrap();
+        }
+        assert!(publisher.publish(format!("lab/bsm/{n:08X}"), bsm(100 + n)));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert!(publisher.publish("lab/other".into(), bsm(99)));
+    let rest = tokio::task::spawn_blocking(move || {
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+        assert!(child.wait().unwrap().success(), "{rest}");
+        rest
+    })
+    .await
+    .unwrap();
+    log.push_str(&rest);
+    log
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_udp_sources_and_an_mqtt_topic_into_one_pcapng() {
+    let port = free_tcp_port();
+    let _broker = Mosquitto::start(port);
+    let out = temp_path("three-sources.pcapng");
+    let log = record_three_sources(&out, port).await;
+    assert!(
+        log.contains(&format!("recorded {} datagram(s)", 3 * EACH)),
+        "{log}"
+    );
+    let tshark = Command::new("tshark")
+        .args(["-r"])
+        .arg(&out)
+        .args([
+            "-T",
+            "fields",
+            "-e",
+            "udp.srcport",
+            "-e",
+            "udp.dstport",
+            "-e",
+            "frame.comment",
+        ])
+        .output()
+        .expect("tshark runs");
+    assert!(
+        tshark.status.success(),
+        "{}",
+        String::from_utf8_lossy(&tshark.stderr)
+    );
+    let text = String::from_utf8_lossy(&tshark.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines.len(),
+        3 * EACH,
+        "every frame is read by tshark:\n{text}"
+    );
+    // MQTT frames carry the broker's address as their source, and their topic.
+    let broker = format!("{port}\t");
+    let mqtt: Vec<&&str> = lines.iter().filter(|l| l.starts_with(&broker)).collect();
+    assert_eq!(mqtt.len(), EACH, "{text}");
+    assert!(
+        mqtt.iter()
+            .all(|l| l.contains("transport=mqtt topic=lab/bsm/")),
+        "{text}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn json_lines_keep_each_source_and_topic() {
+    let port = free_tcp_port();
+    let _broker = Mosquitto::start(port);
+    let out = temp_path("three-sources.jsonl");
+    let log = record_three_sources(&out, port).await;
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3 * EACH, "{log}\n{text}");
+    let mqtt: Vec<&serde_json::Value> = lines.iter().filter(|l| l["transport"] == "mqtt").collect();
+    assert_eq!(mqtt.len(), EACH, "{text}");
+    for (n, line) in mqtt.iter().enumerate() {
+        assert_eq!(line["topic"], format!("lab/bsm/{n:08X}"), "{text}");
+        assert_eq!(line["peer"], format!("127.0.0.1:{port}"), "{text}");
+        assert_eq!(line["hex"], hex::encode(bsm(100 + n)), "{text}");
+    }
+    let locals: std::collections::BTreeSet<&str> = lines
+        .iter()
+        .filter(|l| l["transport"] == "udp")
+        .map(|l| l["local"].as_str().unwrap())
+        .collect();
+    assert_eq!(locals.len(), 2, "both UDP sources: {text}");
+    assert!(lines
+        .iter()
+        .all(|l| l["time_unix_ms"].as_f64().unwrap() > 1.7e12));
+}
