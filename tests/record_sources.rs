@@ -205,3 +205,38 @@ async fn json_lines_keep_each_source_and_topic() {
         .iter()
         .all(|l| l["time_unix_ms"].as_f64().unwrap() > 1.7e12));
 }
+
+#[test]
+fn a_recorder_stopped_by_sigterm_finishes_its_file_and_says_what_it_recorded() {
+    let out = temp_path("sigterm.jsonl");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["record", "--listen", "udp://127.0.0.1:0", "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    let addr: SocketAddr = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("udp://"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for n in 0..3 {
+        sender.send_to(&bsm(n), addr).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert!(child.wait().unwrap().success(), "{rest}");
+    assert!(rest.contains("recorded 3 datagram(s)"), "{rest}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 3);
+}

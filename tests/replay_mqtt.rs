@@ -317,3 +317,35 @@ fn bad_and_unreachable_brokers_are_said_at_start() {
     assert!(!stderr.contains("sent "), "nothing is played: {stderr}");
     assert!(started.elapsed() < Duration::from_secs(15), "{stderr}");
 }
+
+/// Sends `signal` (e.g. "-INT") to the child.
+fn signal(child: &Child, signal: &str) {
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_looping_replay_stopped_by_a_signal_prints_its_summary() {
+    let port = free_tcp_port();
+    let _broker = Mosquitto::start(port);
+    let (file, _) = recording("mqtt-loop.jsonl");
+    let mut sub = subscribe(port, "#").await;
+    let to = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_replay(&file, &["--to", &to, "--loop"]);
+    // Well into the second pass.
+    let got = receive(&mut sub, FRAMES + 10).await;
+    assert_eq!(got.len(), FRAMES + 10);
+    signal(&child, "-INT");
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("pass 1 done"), "{stderr}");
+    let summary = stderr
+        .lines()
+        .find(|l| l.starts_with("sent "))
+        .unwrap_or_else(|| panic!("no summary after SIGINT: {stderr}"));
+    assert!(summary.contains(&format!("to {to}")), "{summary}");
+    assert!(summary.contains("published, 0 dropped"), "{summary}");
+}
