@@ -35,9 +35,9 @@ enum Command {
     Encode(encode::EncodeArgs),
     /// Run the built-in corridor simulator as fast as it can and summarise it.
     Simulate(simulate::SimulateArgs),
-    /// Play a recording (pcap, pcapng, JSON lines, ODE log) to UDP at its original timing.
+    /// Play a recording (pcap, pcapng, JSON lines, ODE log) to UDP or MQTT at its original timing.
     Replay(replay::ReplayArgs),
-    /// Record UDP datagrams to a pcapng (or JSON-lines) file.
+    /// Record UDP datagrams and MQTT messages to a pcapng (or JSON-lines) file.
     Record(record::RecordArgs),
     /// Run the bridge: the simulator's virtual vehicles as BSMs to the car, the car's BSMs back in.
     Bridge(bridge_cmd::BridgeArgs),

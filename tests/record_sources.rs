@@ -174,6 +174,42 @@ async fn two_udp_sources_and_an_mqtt_topic_into_one_pcapng() {
             .all(|l| l.contains("transport=mqtt topic=lab/bsm/")),
         "{text}"
     );
+
+    // Replayed into the broker, each message goes back on the topic it came
+    // on; the UDP datagrams (no topic) on the car's topic of their BSM.
+    let url = MqttUrl::tcp(SocketAddr::from(([127, 0, 0, 1], port)));
+    let mut sub = MqttLink::connect(&url, "record-test-sub", &["#".to_string()])
+        .await
+        .unwrap();
+    let replay = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("replay")
+        .arg(&out)
+        .args(["--to", &format!("mqtt://127.0.0.1:{port}"), "--speed", "4"])
+        .output()
+        .unwrap();
+    let replay_log = String::from_utf8_lossy(&replay.stderr);
+    assert!(replay.status.success(), "{replay_log}");
+    let mut topics = Vec::new();
+    while let Ok(Some((topic, payload))) =
+        tokio::time::timeout(Duration::from_secs(2), sub.recv()).await
+    {
+        topics.push((topic, payload));
+    }
+    assert_eq!(topics.len(), 3 * EACH, "{replay_log}");
+    for n in 0..EACH {
+        let on_topic =
+            |t: &str, frame: &[u8]| topics.iter().filter(|(a, b)| a == t && b == frame).count();
+        assert_eq!(
+            on_topic(&format!("lab/bsm/{n:08X}"), &bsm(100 + n)),
+            1,
+            "{topics:?}"
+        );
+        assert_eq!(
+            on_topic(&format!("vrbridge/bsm/ego/{n:08X}"), &bsm(n)),
+            2,
+            "{topics:?}"
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
