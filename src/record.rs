@@ -12,7 +12,7 @@ use anyhow::{bail, Context};
 use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record, Transport};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::process::ExitCode;
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 use transport::MqttLink;
 
@@ -180,8 +180,24 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
             count: 0,
         });
         let events = events.clone();
+        let counters = Arc::new(Mutex::new(link.counters()));
+        let seen = counters.clone();
         runtime.spawn(async move {
-            while let Some((topic, payload)) = link.recv().await {
+            // The link's counters are copied out now and then, for the summary.
+            let mut tick = tokio::time::interval(Duration::from_millis(100));
+            loop {
+                let (topic, payload) = tokio::select! {
+                    message = link.recv() => match message {
+                        Some(message) => message,
+                        None => return,
+                    },
+                    _ = tick.tick() => {
+                        if let Ok(mut c) = seen.lock() {
+                            *c = link.counters();
+                        }
+                        continue;
+                    }
+                };
                 let now = crate::wall_clock::unix_us();
                 let record =
                     Record::rx(now, Transport::Mqtt, local, broker_addr, payload).with_topic(topic);
@@ -190,7 +206,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
                 }
             }
         });
-        mqtt = Some((runtime, broker));
+        mqtt = Some((runtime, broker, counters));
     }
     for (index, socket) in sockets.into_iter().enumerate() {
         let events = events.clone();
@@ -246,15 +262,25 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
         }
     }
     writer.finish()?;
+    // Long enough for the counters' next copy.
+    let link_said = mqtt.as_ref().map(|(_, _, counters)| {
+        std::thread::sleep(Duration::from_millis(150));
+        let c = counters.lock().map(|c| *c).unwrap_or_default();
+        format!(
+            "; MQTT: {} dropped (queue full), {} reconnect(s)",
+            c.dropped_incoming, c.disconnects
+        )
+    });
     drop(mqtt);
     let per_source: Vec<String> = sources
         .iter()
         .map(|s| format!("{} from {}", s.count, s.shown))
         .collect();
     eprintln!(
-        "recorded {count} datagram(s) to {} ({})",
+        "recorded {count} datagram(s) to {} ({}){}",
         args.out,
-        per_source.join(", ")
+        per_source.join(", "),
+        link_said.unwrap_or_default()
     );
     if let Some(reason) = failure {
         bail!("recording stopped: {reason}");

@@ -138,6 +138,10 @@ async fn two_udp_sources_and_an_mqtt_topic_into_one_pcapng() {
         log.contains(&format!("recorded {} datagram(s)", 3 * EACH)),
         "{log}"
     );
+    assert!(
+        log.contains("MQTT: 0 dropped (queue full), 0 reconnect(s)"),
+        "{log}"
+    );
     let tshark = Command::new("tshark")
         .args(["-r"])
         .arg(&out)
