@@ -455,7 +455,7 @@ impl Sink {
         std::thread::sleep(Duration::from_millis(200));
         let c = link.counters();
         Some(format!(
-            "; broker: {} published, {} dropped (queue full or waited over 500 ms), {} reconnect(s)",
+            "; broker: {} published, {} dropped (queue full, over 500 ms old or lost with the connection), {} reconnect(s)",
             c.published,
             *queued - c.published.min(*queued),
             c.disconnects
