@@ -382,3 +382,33 @@ fn direction_virtual_plays_only_what_the_bridge_sent() {
         "{stderr}"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_broker_lost_mid_replay_is_counted_and_the_summary_still_printed() {
+    let port = free_tcp_port();
+    let broker = Mosquitto::start(port);
+    let (file, _) = recording("mqtt-lost.jsonl");
+    let mut sub = subscribe(port, "#").await;
+    let to = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_replay(&file, &["--to", &to]);
+    let got = receive(&mut sub, 20).await;
+    assert_eq!(got.len(), 20);
+    drop(broker);
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "a lost broker fails the replay: {stderr}"
+    );
+    let summary = stderr
+        .lines()
+        .find(|l| l.starts_with("sent "))
+        .unwrap_or_else(|| panic!("no summary: {stderr}"));
+    let errors: usize = summary
+        .split("; ")
+        .find_map(|part| part.strip_suffix(" send error(s)"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(errors > 0, "{summary}");
+    assert!(summary.contains("reconnect(s)"), "{summary}");
+}
