@@ -371,12 +371,13 @@ async fn run_until_stopped(
             let (messages, dropped) = m.link.take_newest(intake_per_step);
             stats.dropped.intake_overflow += dropped as u64;
             stats.received.mqtt_messages += dropped as u64;
-            for (_topic, payload) in messages {
+            for (topic, payload) in messages {
                 stats.received.mqtt_messages += 1;
                 if let Some(r) = recorder.as_mut() {
                     let local = SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0));
                     r.write(
-                        &Record::rx(now_us, Transport::Mqtt, local, m.broker, payload.clone()),
+                        &Record::rx(now_us, Transport::Mqtt, local, m.broker, payload.clone())
+                            .with_topic(topic),
                         now_us,
                     );
                 }
@@ -510,13 +511,15 @@ async fn send(
         let local = SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0));
         for f in &out.frames {
             let topic = topics::virtual_bsm(&m.prefix, f.temporary_id);
+            // Recorded with its topic, so a replay publishes it there again.
+            let record = recorder.is_some().then(|| {
+                Record::tx(now_us, Transport::Mqtt, local, m.broker, f.frame.clone())
+                    .with_topic(topic.clone())
+            });
             if m.link.publish(topic, f.frame.clone()) {
                 stats.sent.mqtt += 1;
-                if let Some(r) = recorder.as_deref_mut() {
-                    r.write(
-                        &Record::tx(now_us, Transport::Mqtt, local, m.broker, f.frame.clone()),
-                        now_us,
-                    );
+                if let (Some(r), Some(record)) = (recorder.as_deref_mut(), record) {
+                    r.write(&record, now_us);
                 }
             }
         }
