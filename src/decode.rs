@@ -8,7 +8,7 @@
 
 use crate::input::{self, Input, Source};
 use j2735::raw::MessageFrame;
-use j2735::{frames, Bsm, DecodeError, FrameError, VrTag};
+use j2735::{messages, Bsm, Message, VrTag};
 use recordings::ode::{self, LogKind, LogMeta, LogReader};
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -250,46 +250,6 @@ fn message_name(id: u16) -> Option<&'static str> {
     })
 }
 
-/// Where a frame of another message type lies in a payload.
-#[derive(Debug, PartialEq, Eq)]
-pub(crate) struct OtherFrame {
-    /// Its DSRCmsgID.
-    pub message_id: u16,
-    /// The MessageFrame's bytes in the payload.
-    pub range: std::ops::Range<usize>,
-}
-
-/// The frame an "unknown message id" error is about: its id and bytes.
-///
-/// The seam to the codec: `j2735::frames` reports a well-formed frame of
-/// another type only as that error, at the start of its envelope. The frame
-/// is the first `id` (extension bit, 15-bit id) at or after the error with
-/// a UPER length determinant that fits. When the codec yields such frames
-/// itself, this function goes.
-pub(crate) fn other_frame(payload: &[u8], err: &FrameError) -> Option<OtherFrame> {
-    let DecodeError::UnknownMessageId(id) = err.error else {
-        return None;
-    };
-    let [high, low] = id.to_be_bytes();
-    let from = err.offset.min(payload.len());
-    (from..payload.len().saturating_sub(2)).find_map(|at| {
-        let b = &payload[at..];
-        if b[0] & 0x7F != high || b[1] != low {
-            return None;
-        }
-        let (header, len) = match b[2] {
-            n if n < 0x80 => (3, usize::from(n)),
-            n if n & 0xC0 == 0x80 => (4, usize::from(n & 0x3F) << 8 | usize::from(*b.get(3)?)),
-            _ => return None,
-        };
-        let end = at + header + len;
-        (len > 0 && end <= payload.len()).then_some(OtherFrame {
-            message_id: id,
-            range: at..end,
-        })
-    })
-}
-
 /// What was decoded so far.
 #[derive(Default)]
 struct Tally {
@@ -332,34 +292,28 @@ fn decode_record(
     tally: &mut Tally,
 ) -> io::Result<()> {
     let log = log.map(LogJson::of);
-    // An envelope around another type can be reported more than once.
-    let mut last_other: Option<usize> = None;
-    for item in frames(bytes) {
+    for item in messages(bytes) {
         match item {
-            Ok(found) => {
+            Ok(Message::Bsm(found)) => {
                 tally.bsm += 1;
                 print_frame(out, opts, time_unix_us, &found.frame, log.as_ref())?;
             }
-            Err(err) => match other_frame(bytes, &err) {
-                Some(other) if last_other == Some(other.range.start) => {}
-                Some(other) => {
-                    last_other = Some(other.range.start);
-                    *tally.other.entry(other.message_id).or_default() += 1;
-                    if opts.form != Form::Csv {
-                        let line = OtherLine {
-                            message_id: other.message_id,
-                            hex: hex::encode(&bytes[other.range]),
-                            log: log.as_ref(),
-                        };
-                        serde_json::to_writer(&mut *out, &line)?;
-                        out.write_all(b"\n")?;
-                    }
+            Ok(Message::Other(other)) => {
+                *tally.other.entry(other.message_id).or_default() += 1;
+                if opts.form != Form::Csv {
+                    let line = OtherLine {
+                        message_id: other.message_id,
+                        hex: hex::encode(&bytes[other.frame_range]),
+                        log: log.as_ref(),
+                    };
+                    serde_json::to_writer(&mut *out, &line)?;
+                    out.write_all(b"\n")?;
                 }
-                None => {
-                    tally.bad += 1;
-                    eprintln!("error: {origin}: {err}");
-                }
-            },
+            }
+            Err(err) => {
+                tally.bad += 1;
+                eprintln!("error: {origin}: {err}");
+            }
         }
     }
     Ok(())
@@ -576,21 +530,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn another_type_inside_1609_2_is_found_whole() {
-        // 1609.2 signed data around unsecured data around a TIM (id 31).
+    fn another_type_is_counted_and_printed_whole() {
+        // A TIM (id 31) in an unsecured 1609.2 envelope, then a BSM.
         let tim = [0x00, 0x1f, 0x03, 0xAA, 0xBB, 0xCC];
-        let mut payload = vec![0x03, 0x81, 0x00, 0x40, 0x03, 0x80, tim.len() as u8];
+        let mut payload = vec![0x03, 0x80, tim.len() as u8];
         payload.extend_from_slice(&tim);
-        payload.extend_from_slice(&[0x80, 0x00, 0x1f]); // signature bytes
-        let err = frames(&payload).next().unwrap().unwrap_err();
-        let found = other_frame(&payload, &err).unwrap();
-        assert_eq!(found.message_id, 31);
-        assert_eq!(&payload[found.range], &tim);
-        let bad = FrameError {
-            offset: 0,
-            error: DecodeError::NoFrame("x".into()),
+        let opts = Options {
+            form: Form::Raw,
+            vr_tag: VrTagMode::Auto,
         };
-        assert_eq!(other_frame(&payload, &bad), None);
+        let mut out = Vec::new();
+        let mut tally = Tally::default();
+        decode_record(&mut out, opts, None, &payload, "t", None, &mut tally).unwrap();
+        assert_eq!(tally.other.get(&31), Some(&1));
+        assert_eq!((tally.bsm, tally.bad), (0, 0));
+        let line: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        assert_eq!(line["messageId"], 31);
+        assert_eq!(line["hex"], "001f03aabbcc");
     }
 
     #[test]

@@ -10,7 +10,7 @@
 use anyhow::{bail, Context};
 use recordings::ifm::{immediate_forward, IfmSettings};
 use recordings::pacing::{Pacer, Window};
-use recordings::{frames_of, read_from, sniff, Format, ReadError, Record};
+use recordings::{read_from, sniff, Format, ReadError, Record};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -162,21 +162,16 @@ impl Selector {
             .map(|(t, f)| (t - f) as f64 / 1e6);
         // Frames of other types (TIM, MAP, ...) are played too; they carry no BSM id.
         let mut items = Vec::new();
-        let mut last_other = None;
-        for found in frames_of(record) {
-            let (range, bsm_id) = match found {
-                Ok(found) => (found.frame_range, Some(found.frame.value.core_data.id)),
-                Err(e) => match crate::decode::other_frame(&record.payload, &e) {
-                    Some(other) if last_other == Some(other.range.start) => continue,
-                    Some(other) => {
-                        last_other = Some(other.range.start);
-                        (other.range, None)
-                    }
-                    None => {
-                        self.skips.undecodable += 1;
-                        continue;
-                    }
-                },
+        for item in j2735::messages(&record.payload) {
+            let (range, bsm_id) = match item {
+                Ok(j2735::Message::Bsm(found)) => {
+                    (found.frame_range, Some(found.frame.value.core_data.id))
+                }
+                Ok(j2735::Message::Other(other)) => (other.frame_range, None),
+                Err(_) => {
+                    self.skips.undecodable += 1;
+                    continue;
+                }
             };
             if !window.contains(offset_s) {
                 self.skips.outside_window += 1;

@@ -5,10 +5,24 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Per input, in a release build; far above the microseconds a frame costs.
 const BUDGET: Duration = Duration::from_millis(1);
+
+/// CPU time this thread has used: unlike the wall clock, it does not grow
+/// while a loaded machine runs something else, so the budget measures the
+/// decoder, not the scheduler.
+fn thread_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write to.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
 
 fn run(data: &[u8]) {
     for item in j2735::messages(data) {
@@ -32,17 +46,17 @@ fn run(data: &[u8]) {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let start = Instant::now();
+    let start = thread_cpu_time();
     run(data);
-    if cfg!(debug_assertions) || start.elapsed() < BUDGET {
+    if cfg!(debug_assertions) || thread_cpu_time() - start < BUDGET {
         return;
     }
     // Over budget once may be the machine: slow only if it stays slow.
     let best = (0..3)
         .map(|_| {
-            let start = Instant::now();
+            let start = thread_cpu_time();
             run(data);
-            start.elapsed()
+            thread_cpu_time() - start
         })
         .min()
         .unwrap();
