@@ -407,9 +407,6 @@ fn pseudo_random(len: usize) -> Vec<u8> {
 }
 
 #[test]
-#[ignore = "j2735::uper::read_uper formats each asn1rs error with Display, which resolves \
-            the backtrace asn1rs captured: about 2 s and 200 MB per noise candidate that fails \
-            to decode (debug); run with --ignored once the codec maps the error kind instead"]
 fn random_bytes_are_counted_as_skipped_in_bounded_memory() {
     let dir = scratch("random");
     let path = dir.join("noise.bin");
