@@ -24,8 +24,18 @@ fn thread_cpu_time() -> Duration {
     Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
 }
 
-fn run(data: &[u8]) {
-    for item in j2735::messages(data) {
+/// The decoder's part: every message in `data`, with each error's text
+/// (what a log line costs). This is what the budget covers.
+fn decode(data: &[u8]) -> Vec<Result<j2735::Message, String>> {
+    j2735::messages(data)
+        .map(|item| item.map_err(|e| e.to_string()))
+        .collect()
+}
+
+/// The oracle's part, outside the budget: asn1rs re-encodes every BSM to
+/// the same value, other frames lie inside the input, errors are one line.
+fn check(data: &[u8], items: Vec<Result<j2735::Message, String>>) {
+    for item in items {
         match item {
             Ok(j2735::Message::Bsm(found)) => {
                 let bytes = j2735::encode_frame(&found.frame).expect("a decoded frame encodes");
@@ -37,32 +47,28 @@ fn run(data: &[u8]) {
                 assert!(other.frame_range.end <= data.len());
                 assert!(other.value_range.end <= other.frame_range.end);
             }
-            Err(error) => {
-                let text = error.to_string();
-                assert!(!text.contains('\n'), "a multi-line error: {text}");
-            }
+            Err(text) => assert!(!text.contains('\n'), "a multi-line error: {text}"),
         }
     }
 }
 
-fuzz_target!(|data: &[u8]| {
+fn timed_decode(data: &[u8]) -> (Duration, Vec<Result<j2735::Message, String>>) {
     let start = thread_cpu_time();
-    run(data);
-    if cfg!(debug_assertions) || thread_cpu_time() - start < BUDGET {
+    let items = decode(data);
+    (thread_cpu_time() - start, items)
+}
+
+fuzz_target!(|data: &[u8]| {
+    let (took, items) = timed_decode(data);
+    check(data, items);
+    if cfg!(debug_assertions) || took < BUDGET {
         return;
     }
     // Over budget once may be the machine: slow only if it stays slow.
-    let best = (0..3)
-        .map(|_| {
-            let start = thread_cpu_time();
-            run(data);
-            thread_cpu_time() - start
-        })
-        .min()
-        .unwrap();
+    let best = (0..3).map(|_| timed_decode(data).0).min().unwrap();
     assert!(
         best < BUDGET,
-        "{} input bytes took {best:?} (budget {BUDGET:?})",
+        "decoding {} input bytes took {best:?} of CPU (budget {BUDGET:?})",
         data.len()
     );
 });
