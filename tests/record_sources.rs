@@ -4,52 +4,16 @@
 
 mod bridge_support;
 
-use bridge_support::{free_tcp_port, mosquitto_binary, temp_path};
+use bridge_support::{free_tcp_port, temp_path, Mosquitto};
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
+use std::time::Duration;
 use transport::{MqttLink, MqttUrl};
 
 /// Datagrams sent to each source.
 const EACH: usize = 5;
-
-struct Mosquitto(Child);
-
-impl Mosquitto {
-    fn start(port: u16) -> Mosquitto {
-        let conf = temp_path(&format!("record-mosquitto-{port}.conf"));
-        std::fs::write(
-            &conf,
-            format!("listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n"),
-        )
-        .unwrap();
-        let child = Command::new(mosquitto_binary())
-            .arg("-c")
-            .arg(&conf)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("mosquitto starts");
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                Instant::now() < deadline,
-                "mosquitto did not listen on {port}"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        Mosquitto(child)
-    }
-}
-
-impl Drop for Mosquitto {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn bsm(n: usize) -> Vec<u8> {
     j2735::Bsm {

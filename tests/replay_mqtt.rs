@@ -7,7 +7,7 @@
 
 mod bridge_support;
 
-use bridge_support::{free_tcp_port, mosquitto_binary, temp_path};
+use bridge_support::{free_tcp_port, temp_path, Mosquitto};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -21,47 +21,6 @@ const VIRTUAL_ID: [u8; 4] = [0x56, 0, 0, 1];
 const CAR_ID: [u8; 4] = [0, 0, 0, 0x2a];
 /// The topic every fifth frame was recorded on.
 const RECORDED_TOPIC: &str = "lab/recorded/topic";
-
-/// A mosquitto on 127.0.0.1:`port` with Nagle off (as the bench runs it),
-/// killed on drop.
-struct Mosquitto(Child);
-
-impl Mosquitto {
-    fn start(port: u16) -> Mosquitto {
-        let conf = temp_path(&format!("replay-mosquitto-{port}.conf"));
-        std::fs::write(
-            &conf,
-            format!(
-                "listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n\
-                 set_tcp_nodelay true\n"
-            ),
-        )
-        .unwrap();
-        let child = Command::new(mosquitto_binary())
-            .arg("-c")
-            .arg(&conf)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("mosquitto starts");
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                Instant::now() < deadline,
-                "mosquitto did not listen on {port}"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        Mosquitto(child)
-    }
-}
-
-impl Drop for Mosquitto {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn bsm(id: [u8; 4], n: usize) -> Vec<u8> {
     j2735::Bsm {

@@ -172,7 +172,12 @@ impl Mosquitto {
         let conf = temp_path(&format!("mosquitto-{port}.conf"));
         std::fs::write(
             &conf,
-            format!("listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n"),
+            // Nagle off, as the bench runs it: timing figures measure the
+            // broker, not the delayed ACK.
+            format!(
+                "listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n\
+                 set_tcp_nodelay true\n"
+            ),
         )
         .unwrap();
         let child = Command::new(mosquitto_binary())
