@@ -275,39 +275,27 @@ const SECURITY_UNKNOWN: u8 = 1;
 /// Builds one `bsmTx` record in the 2018 layout (direction 0 sent, 1
 /// received), the logger's position unavailable: for tests and samples.
 pub fn bsm_tx_record(direction: u8, utc_sec: u32, msec: u16, payload: &[u8]) -> Vec<u8> {
-    let fields = Fields {
-        source: Some(u32::from(direction)),
-        location: Some(UNAVAILABLE),
-        utc_sec,
-        msec,
-        security: Some(SECURITY_UNKNOWN),
-    };
-    encode(
-        Layout {
-            header: Header::Source2018,
-            newline: false,
-        },
-        &fields,
-        payload,
-    )
+    record_2018(u32::from(direction), utc_sec, msec, payload)
 }
 
 /// Builds one `rxMsg` record in the 2018 layout, received from a remote
 /// vehicle, the logger's position unavailable: for tests and samples.
 pub fn rx_msg_record(utc_sec: u32, msec: u16, payload: &[u8]) -> Vec<u8> {
+    record_2018(2, utc_sec, msec, payload)
+}
+
+/// One 2018-layout record from `source`, position unavailable, unverified.
+fn record_2018(source: u32, utc_sec: u32, msec: u16, payload: &[u8]) -> Vec<u8> {
     let fields = Fields {
-        source: Some(2),
+        source: Some(source),
         location: Some(UNAVAILABLE),
         utc_sec,
         msec,
         security: Some(SECURITY_UNKNOWN),
     };
-    encode(
-        Layout {
-            header: Header::Source2018,
-            newline: false,
-        },
-        &fields,
-        payload,
-    )
+    let layout = Layout {
+        header: Header::Source2018,
+        newline: false,
+    };
+    encode(layout, &fields, payload)
 }
