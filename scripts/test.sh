@@ -30,9 +30,9 @@ fi
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"
-cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy --locked --workspace --all-targets -- -D warnings
 echo "== cargo test"
-cargo test --workspace
+cargo test --locked --workspace
 echo "== the fuzz target builds (stable; cargo fuzz runs it, see README)"
 cargo build --quiet --manifest-path encoder/fuzz/Cargo.toml
 echo "== cross-check against asn1tools and pycrate"
