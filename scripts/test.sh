@@ -5,8 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Debian packages the tests use (none yet beyond the toolchain; later issues
-# add their peers here: mosquitto, sumo, tshark, can-utils, gpsd).
+# Debian packages the tests use: the real peers (SUMO, mosquitto, tshark,
+# can-utils, gpsd) and what the tests drive them with.
 DEBIAN_PACKAGES=(tshark tcpdump sumo mosquitto openssl can-utils gpsd gpsd-clients fonts-dejavu-core time)
 missing=()
 for pkg in "${DEBIAN_PACKAGES[@]}"; do
@@ -26,6 +26,10 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/pip" install -q --disable-pip-version-check -r encoder/crosscheck/requirements.txt
 "$VENV/bin/pip" install -q --disable-pip-version-check -r vehicle/can/requirements.txt
+
+# Every peer is installed now: a test that cannot find one fails instead of
+# printing SKIPPED (test-support's one rule).
+export VRBRIDGE_REQUIRE_TOOLS=1
 
 echo "== cargo fmt --check"
 cargo fmt --all -- --check

@@ -1,0 +1,27 @@
+//! What the tests of every crate share, so each fixture exists once.
+//!
+//! - [`tool`] / [`require_tool`]: a peer program (SUMO, mosquitto, tshark,
+//!   can-utils, gpsd) found on `PATH`, with **one rule** for a missing one:
+//!   where the test command installed the peers (`scripts/test.sh` sets
+//!   `VRBRIDGE_REQUIRE_TOOLS=1`) a missing peer fails the test; elsewhere
+//!   the test prints one `SKIPPED:` line and passes. [`skip`] is that line
+//!   for what no package can install here (a CAN interface, root).
+//! - [`free_udp_port`], [`free_tcp_port`]: loopback ports free right now.
+//! - [`Scratch`]: a directory removed when the test passes and kept (its
+//!   path printed) when it fails.
+//! - [`Mosquitto`]: a real broker on loopback, killed on drop.
+//! - [`wait_or_kill`]: a child process with a deadline.
+
+#![warn(missing_docs)]
+
+mod mosquitto;
+mod ports;
+mod process;
+mod scratch;
+mod tools;
+
+pub use mosquitto::Mosquitto;
+pub use ports::{free_tcp_port, free_udp_port};
+pub use process::{wait_or_kill, Exited};
+pub use scratch::Scratch;
+pub use tools::{require_tool, skip, tool, tools_required, REQUIRE_TOOLS_ENV};
