@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod air_cmd;
 mod bench;
 mod bridge_cmd;
 mod decode;
@@ -43,6 +44,8 @@ enum Command {
     Bridge(bridge_cmd::BridgeArgs),
     /// Run the in-car head unit: BSMs and GPS in, optimal speed command out on CAN.
     Vehicle(vehicle_cmd::VehicleArgs),
+    /// The radio between RSU and OBU as an impairment stage: delay, jitter, loss in bursts, duplication, reordering.
+    Air(air_cmd::AirArgs),
     /// The paper's bench test, closed loop on one machine: simulator, bridge, head unit and car model over MQTT, baseline vs VD.
     Bench(bench::BenchArgs),
 }
@@ -70,6 +73,7 @@ fn main() -> ExitCode {
         Command::Bridge(args) => bridge_cmd::run(args),
         Command::Vehicle(args) => vehicle_cmd::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Air(args) => air_cmd::run(args),
     };
     match result {
         Ok(code) => code,
