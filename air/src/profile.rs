@@ -5,7 +5,7 @@ use std::time::Duration;
 
 /// The longest delay or jitter accepted: beyond this a frame is no longer
 /// late, it is gone, and the in-flight queue would hold seconds of traffic.
-pub const MAX_DELAY: Duration = Duration::from_secs(10);
+pub(crate) const MAX_DELAY: Duration = Duration::from_secs(10);
 
 /// A channel's behaviour.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

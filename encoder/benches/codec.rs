@@ -1,6 +1,9 @@
 //! Encode and decode of a core-only and a Part II frame, and the decode of
 //! malformed frames beside them: an error must cost what a success does.
 
+// criterion's macros define undocumented public functions.
+#![allow(missing_docs)]
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use j2735::{decode_frame, encode_frame, frames};
 

@@ -39,22 +39,22 @@ impl From<Short> for LengthError {
 }
 
 impl<'a> BitReader<'a> {
-    pub fn new(bytes: &'a [u8]) -> Self {
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
         Self { bytes, pos_bits: 0 }
     }
 
     /// Bits read so far.
-    pub fn pos_bits(&self) -> usize {
+    pub(crate) fn pos_bits(&self) -> usize {
         self.pos_bits
     }
 
     /// Length of the slice in bytes.
-    pub fn len_bytes(&self) -> usize {
+    pub(crate) fn len_bytes(&self) -> usize {
         self.bytes.len()
     }
 
     /// Whether `count` more bits are there, without reading them.
-    pub fn need(&self, count: usize) -> Result<(), Short> {
+    pub(crate) fn need(&self, count: usize) -> Result<(), Short> {
         let needed_bits = self.pos_bits + count;
         if needed_bits > self.bytes.len() * 8 {
             return Err(Short { needed_bits });
@@ -63,7 +63,7 @@ impl<'a> BitReader<'a> {
     }
 
     /// `count` (at most 64) bits as an unsigned number.
-    pub fn bits(&mut self, count: usize) -> Result<u64, Short> {
+    pub(crate) fn bits(&mut self, count: usize) -> Result<u64, Short> {
         debug_assert!(count <= 64);
         self.need(count)?;
         let mut value = 0u64;
@@ -77,19 +77,19 @@ impl<'a> BitReader<'a> {
     }
 
     /// One bit.
-    pub fn bit(&mut self) -> Result<bool, Short> {
+    pub(crate) fn bit(&mut self) -> Result<bool, Short> {
         Ok(self.bits(1)? == 1)
     }
 
     /// Skips `count` bits.
-    pub fn skip(&mut self, count: usize) -> Result<(), Short> {
+    pub(crate) fn skip(&mut self, count: usize) -> Result<(), Short> {
         self.need(count)?;
         self.pos_bits += count;
         Ok(())
     }
 
     /// `count` whole octets, unaligned.
-    pub fn octets(&mut self, count: usize) -> Result<Vec<u8>, Short> {
+    pub(crate) fn octets(&mut self, count: usize) -> Result<Vec<u8>, Short> {
         self.need(count.saturating_mul(8))?;
         let mut out = Vec::with_capacity(count);
         for _ in 0..count {
@@ -99,7 +99,7 @@ impl<'a> BitReader<'a> {
     }
 
     /// X.691 11.9: an unconstrained length determinant (no fragments).
-    pub fn length(&mut self) -> Result<usize, LengthError> {
+    pub(crate) fn length(&mut self) -> Result<usize, LengthError> {
         let offset = self.pos_bits / 8;
         if !self.bit()? {
             return Ok(self.bits(7)? as usize);
@@ -111,7 +111,7 @@ impl<'a> BitReader<'a> {
     }
 
     /// X.691 11.6: a normally small non-negative whole number.
-    pub fn normally_small(&mut self) -> Result<usize, LengthError> {
+    pub(crate) fn normally_small(&mut self) -> Result<usize, LengthError> {
         let offset = self.pos_bits / 8;
         if !self.bit()? {
             return Ok(self.bits(6)? as usize);
@@ -125,7 +125,7 @@ impl<'a> BitReader<'a> {
 
     /// An open type: a length determinant and that many octets; returns
     /// where the octets start (in bits) and how many there are.
-    pub fn open_type(&mut self) -> Result<(usize, usize), LengthError> {
+    pub(crate) fn open_type(&mut self) -> Result<(usize, usize), LengthError> {
         let len = self.length()?;
         let start = self.pos_bits;
         self.skip(len * 8)?;
@@ -136,7 +136,7 @@ impl<'a> BitReader<'a> {
     /// extension bit was set: the bitmap length, the presence bitmap, and
     /// each present addition as an open type, all skipped (this codec knows
     /// no additions). Returns how many additions were present.
-    pub fn skip_extension_additions(&mut self) -> Result<usize, LengthError> {
+    pub(crate) fn skip_extension_additions(&mut self) -> Result<usize, LengthError> {
         let present = self.extension_bitmap()?;
         let count = present.iter().filter(|&&p| p).count();
         for _ in 0..count {
@@ -147,7 +147,9 @@ impl<'a> BitReader<'a> {
 
     /// The same, keeping each addition's octets: one entry per bitmap
     /// position, `None` when absent.
-    pub fn extension_additions(&mut self) -> Result<crate::raw::ExtensionAdditions, LengthError> {
+    pub(crate) fn extension_additions(
+        &mut self,
+    ) -> Result<crate::raw::ExtensionAdditions, LengthError> {
         let present = self.extension_bitmap()?;
         present
             .into_iter()

@@ -4,6 +4,7 @@
 
 #![allow(
     missing_docs,
+    unreachable_pub,
     clippy::all,
     clippy::pedantic,
     dead_code,

@@ -3,27 +3,32 @@
 use serde::{Deserialize, Deserializer, Serializer};
 
 /// Serialises bytes as upper-case hex.
-pub fn serialize<S: Serializer>(bytes: &[u8], serializer: S) -> Result<S::Ok, S::Error> {
+pub(crate) fn serialize<S: Serializer>(bytes: &[u8], serializer: S) -> Result<S::Ok, S::Error> {
     serializer.serialize_str(&hex::encode_upper(bytes))
 }
 
 /// Reads hex (either case) into bytes.
-pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<u8>, D::Error> {
+pub(crate) fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<u8>, D::Error> {
     let text = String::deserialize(deserializer)?;
     hex::decode(text.trim()).map_err(serde::de::Error::custom)
 }
 
 /// The same for the fixed four bytes of a TemporaryID.
-pub mod four {
+pub(crate) mod four {
     use serde::{Deserialize, Deserializer, Serializer};
 
     /// Serialises the four bytes as eight upper-case hex digits.
-    pub fn serialize<S: Serializer>(bytes: &[u8; 4], serializer: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(
+        bytes: &[u8; 4],
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
         super::serialize(bytes, serializer)
     }
 
     /// Reads exactly eight hex digits.
-    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[u8; 4], D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<[u8; 4], D::Error> {
         let text = String::deserialize(deserializer)?;
         let bytes = hex::decode(text.trim()).map_err(serde::de::Error::custom)?;
         <[u8; 4]>::try_from(bytes.as_slice()).map_err(|_| {
@@ -36,12 +41,12 @@ pub mod four {
 }
 
 /// An optional list of optional octet strings, each as hex or `null`.
-pub mod optional_list {
+pub(crate) mod optional_list {
     use crate::raw::ExtensionAdditions;
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
     /// Serialises each entry as upper-case hex, or `null`.
-    pub fn serialize<S: Serializer>(
+    pub(crate) fn serialize<S: Serializer>(
         list: &Option<ExtensionAdditions>,
         serializer: S,
     ) -> Result<S::Ok, S::Error> {
@@ -56,7 +61,7 @@ pub mod optional_list {
     }
 
     /// Reads each entry from hex (either case) or `null`.
-    pub fn deserialize<'de, D: Deserializer<'de>>(
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
         deserializer: D,
     ) -> Result<Option<ExtensionAdditions>, D::Error> {
         let list = Option::<Vec<Option<String>>>::deserialize(deserializer)?;

@@ -477,7 +477,7 @@ impl Coer<'_> {
 }
 
 /// Wraps a frame in IEEE 1609.2 unsecured data: `03 80 <COER length> <frame>`.
-pub fn wrap_unsecured(frame: &[u8]) -> Vec<u8> {
+pub(crate) fn wrap_unsecured(frame: &[u8]) -> Vec<u8> {
     let mut out = vec![VERSION, CONTENT_UNSECURED];
     push_length(&mut out, frame.len());
     out.extend_from_slice(frame);

@@ -109,7 +109,7 @@ fn list_size<T>(
 }
 
 /// Encodes a BasicSafetyMessage (the MessageFrame's `value`) to UPER octets.
-pub fn encode_bsm(bsm: &raw::BasicSafetyMessage) -> Result<Vec<u8>, EncodeError> {
+pub(crate) fn encode_bsm(bsm: &raw::BasicSafetyMessage) -> Result<Vec<u8>, EncodeError> {
     let part_ii = match &bsm.part_ii {
         None => None,
         Some(list) => {

@@ -22,7 +22,7 @@ use crate::error::DecodeError;
 use crate::raw;
 
 /// Decodes a BasicSafetyMessage from the MessageFrame's `value` octets.
-pub fn decode_bsm(bytes: &[u8]) -> Result<raw::BasicSafetyMessage, DecodeError> {
+pub(crate) fn decode_bsm(bytes: &[u8]) -> Result<raw::BasicSafetyMessage, DecodeError> {
     let mut r = Reader::new(bytes);
     let extended = r.bit("BasicSafetyMessage")?;
     let has_part_ii = r.bit("BasicSafetyMessage")?;

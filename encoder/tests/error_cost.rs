@@ -3,6 +3,10 @@
 //! field: one 19-byte frame took ~300 ms and 190 MB and printed a 125-line
 //! stack trace, stalling the head unit's CAN output.)
 
+// The counting allocator is the one unsafe code in the workspace: a
+// GlobalAlloc can only be implemented unsafely.
+#![allow(unsafe_code)]
+
 use j2735::{decode_frame, frames, DecodeError};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -17,7 +17,7 @@
 use controller::Bounds;
 
 /// The discretised problem.
-pub struct DiscreteProblem {
+pub(crate) struct DiscreteProblem {
     pub v0_mps: f64,
     pub duration_s: f64,
     pub distance_m: f64,
@@ -26,7 +26,7 @@ pub struct DiscreteProblem {
 }
 
 /// The discrete optimum and how well ADMM converged.
-pub struct DiscreteSolution {
+pub(crate) struct DiscreteSolution {
     pub step_s: f64,
     /// `u_k`, constant over `[k h, (k+1) h)`.
     pub controls_mps2: Vec<f64>,
@@ -131,7 +131,7 @@ fn inf_norm(a: &[f64]) -> f64 {
 }
 
 /// Runs ADMM to tight tolerances and returns the discrete optimum.
-pub fn solve(p: &DiscreteProblem) -> DiscreteSolution {
+pub(crate) fn solve(p: &DiscreteProblem) -> DiscreteSolution {
     let n = p.steps;
     let t = p.duration_s;
     let h = t / n as f64;

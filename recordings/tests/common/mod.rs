@@ -6,14 +6,14 @@ use recordings::{Record, Transport};
 use std::path::PathBuf;
 
 /// `recordings/samples/<name>`.
-pub fn sample_path(name: &str) -> PathBuf {
+pub(crate) fn sample_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("samples")
         .join(name)
 }
 
 /// The bundled BSM frames (samples/bsm-frames.hex).
-pub fn sample_frames() -> Vec<Vec<u8>> {
+pub(crate) fn sample_frames() -> Vec<Vec<u8>> {
     let text = std::fs::read_to_string(sample_path("bsm-frames.hex")).unwrap();
     text.lines()
         .map(str::trim)
@@ -23,11 +23,11 @@ pub fn sample_frames() -> Vec<Vec<u8>> {
 }
 
 /// Start of the sample recordings: 2023-12-14 14:20:00 UTC.
-pub const SAMPLE_START_US: i64 = 1_702_563_600_000_000;
+pub(crate) const SAMPLE_START_US: i64 = 1_702_563_600_000_000;
 
 /// The sample recordings' records: the bundled frames, 100 ms apart, twice
 /// over: first sent to an OBU over UDP, then received back over MQTT.
-pub fn sample_records() -> Vec<Record> {
+pub(crate) fn sample_records() -> Vec<Record> {
     let local = "192.168.10.1:40001".parse().unwrap();
     let obu = "192.168.10.20:1516".parse().unwrap();
     let broker = "127.0.0.1:1883".parse().unwrap();
@@ -46,7 +46,7 @@ pub fn sample_records() -> Vec<Record> {
 }
 
 /// A fresh scratch directory for one test.
-pub fn scratch(test: &str) -> PathBuf {
+pub(crate) fn scratch(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("recordings-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -54,7 +54,7 @@ pub fn scratch(test: &str) -> PathBuf {
 }
 
 /// Path of tshark, or a failure telling how to get it.
-pub fn require_tool(tool: &str) -> PathBuf {
+pub(crate) fn require_tool(tool: &str) -> PathBuf {
     let found = std::env::var_os("PATH").and_then(|paths| {
         std::env::split_paths(&paths)
             .map(|p| p.join(tool))
