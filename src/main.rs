@@ -11,6 +11,7 @@ mod encode;
 mod input;
 mod logging;
 mod record;
+mod rehearse;
 mod replay;
 mod simulate;
 mod vehicle_cmd;
@@ -46,6 +47,8 @@ enum Command {
     Vehicle(vehicle_cmd::VehicleArgs),
     /// The radio between RSU and OBU as an impairment stage: delay, jitter, loss in bursts, duplication, reordering.
     Air(air_cmd::AirArgs),
+    /// The field on one machine: bridge → RSU → air → OBU → head unit → CAN → car model, and the car's BSM back, each on its own 127.0.0.x.
+    Rehearse(rehearse::RehearseArgs),
     /// The paper's bench test, closed loop on one machine: simulator, bridge, head unit and car model over MQTT, baseline vs VD.
     Bench(bench::BenchArgs),
 }
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
         Command::Vehicle(args) => vehicle_cmd::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Air(args) => air_cmd::run(args),
+        Command::Rehearse(args) => rehearse::run(args),
     };
     match result {
         Ok(code) => code,

@@ -37,7 +37,7 @@ pub struct VehicleArgs {
     /// GPS: serial:/dev/ttyUSB0[@4800], gpsd://HOST:PORT or nmea-file:PATH.
     #[arg(long)]
     gps: Option<String>,
-    /// CAN output: socketcan:IFACE or candump:PATH.
+    /// CAN output: socketcan:IFACE, candump:PATH or cannelloni://HOST:PORT (CAN over UDP).
     #[arg(long)]
     can: Option<String>,
     /// Stop after this many seconds (default: run until killed).

@@ -1,8 +1,10 @@
 //! CAN output: the frames described in `vehicle/can/vrbridge.dbc`, packed
-//! from the parsed DBC, and the candump log format. Pure; the shells own
+//! from the parsed DBC, the candump log format and cannelloni's CAN-over-UDP
+//! datagrams. Pure; the shells own
 //! the sockets and files.
 
 pub mod candump;
+pub mod cannelloni;
 pub mod dbc;
 mod frame;
 pub mod messages;

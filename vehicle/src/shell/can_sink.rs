@@ -1,7 +1,9 @@
-//! CAN output: a SocketCAN interface or a candump log file.
+//! CAN output: a SocketCAN interface, a candump log file or cannelloni over
+//! UDP.
 
 use super::endpoints::CanEndpoint;
 use crate::can::candump::log_line;
+use crate::can::cannelloni;
 use crate::can::CanFrame;
 use std::io::Write;
 
@@ -16,6 +18,14 @@ pub enum CanSink {
         file: std::io::BufWriter<std::fs::File>,
         /// Interface name written on each line.
         interface: String,
+    },
+    /// cannelloni datagrams, one per frame so none waits for the next
+    /// cycle; non-blocking, so a full buffer drops the frame (counted).
+    Cannelloni {
+        /// Connected to the receiver.
+        socket: std::net::UdpSocket,
+        /// The datagrams' sequence number.
+        seq: u8,
     },
 }
 
@@ -67,6 +77,21 @@ impl CanSink {
                     interface: interface.to_string(),
                 })
             }
+            CanEndpoint::Cannelloni(to) => {
+                let open = |source| CanSinkError::Open {
+                    what: format!("cannelloni://{to}"),
+                    source,
+                };
+                let any: std::net::SocketAddr = if to.is_ipv4() {
+                    ([0, 0, 0, 0], 0).into()
+                } else {
+                    (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+                };
+                let socket = std::net::UdpSocket::bind(any).map_err(open)?;
+                socket.connect(to).map_err(open)?;
+                socket.set_nonblocking(true).map_err(open)?;
+                Ok(CanSink::Cannelloni { socket, seq: 0 })
+            }
         }
     }
 
@@ -92,6 +117,12 @@ impl CanSink {
             }
             CanSink::Candump { file, interface } => {
                 writeln!(file, "{}", log_line(frame, interface, unix_us))?;
+                Ok(())
+            }
+            CanSink::Cannelloni { socket, seq } => {
+                let datagram = cannelloni::encode(*seq, std::slice::from_ref(frame));
+                *seq = seq.wrapping_add(1);
+                socket.send(&datagram)?;
                 Ok(())
             }
         }

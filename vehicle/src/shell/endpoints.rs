@@ -52,6 +52,9 @@ pub enum CanEndpoint {
     SocketCan(String),
     /// A candump log file.
     Candump(PathBuf),
+    /// cannelloni's CAN over UDP to HOST:PORT (a `cannelloni` on another
+    /// machine puts the frames on its bus; a rehearsal's car model reads them).
+    Cannelloni(std::net::SocketAddr),
 }
 
 /// Default baud rate of a BU-353-S4 class receiver.
@@ -140,7 +143,7 @@ pub fn parse_can(text: &str) -> Result<CanEndpoint, EndpointError> {
     let err = || EndpointError {
         what: "--can",
         given: text.to_string(),
-        expected: "socketcan:IFACE or candump:PATH",
+        expected: "socketcan:IFACE, candump:PATH or cannelloni://HOST:PORT",
         reason: None,
     };
     if let Some(iface) = text.strip_prefix("socketcan:") {
@@ -155,6 +158,15 @@ pub fn parse_can(text: &str) -> Result<CanEndpoint, EndpointError> {
             return Err(err());
         }
         return Ok(CanEndpoint::Candump(PathBuf::from(path)));
+    }
+    if let Some(host_port) = text.strip_prefix("cannelloni://") {
+        use std::net::ToSocketAddrs;
+        let addr = host_port
+            .to_socket_addrs()
+            .ok()
+            .and_then(|mut addrs| addrs.next())
+            .ok_or_else(err)?;
+        return Ok(CanEndpoint::Cannelloni(addr));
     }
     Err(err())
 }

@@ -1,0 +1,359 @@
+//! `vrbridge rehearse`: the field topology on one machine, with the field's
+//! transports rather than MQTT, so a team can try a test day before going to
+//! the track.
+//!
+//! ```text
+//! bridge ─IFM/UDP─► RSU ─air─► OBU ─UDP─► head unit ─cannelloni─► car model
+//!   ▲                ◄─air── OBU ◄─UDP── own BSM        ◄─gpsd/TCP──┘
+//!   └── bare frames ─┘
+//! ```
+//!
+//! The bridge, the air links and the head units are the `vrbridge`
+//! subcommands a team runs in the field, each its own process on its own
+//! loopback address (127.0.0.x), started with the shipped configs
+//! (`bridge/examples/field.toml`, `vehicle/examples/mcity.toml`) and only
+//! their addresses changed. The radios (RSU, OBUs) and the cars are modelled
+//! here ([`radio`], [`car_model`]). At the end the counters of every
+//! component are gathered into `summary.json` and `report.html`, and the
+//! run is checked ([`report`]).
+
+mod car_model;
+mod radio;
+mod report;
+mod topology;
+
+use air::ProfileName;
+use anyhow::Context;
+use radio::{ObuCounters, ObuForward, RsuCounters, VirtualTruth};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Arguments of `vrbridge rehearse`.
+#[derive(clap::Args)]
+pub struct RehearseArgs {
+    /// The air links' channel: clean, lossy or harsh.
+    #[arg(long, default_value = "clean")]
+    profile: ProfileName,
+    /// Real cars (1 to 4), each with its OBU, head unit and car model.
+    #[arg(long, default_value_t = 1)]
+    cars: u8,
+    /// Seconds to run (wall clock).
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Where the summary, report, logs and recordings go.
+    #[arg(long, default_value = "rehearsal")]
+    out: PathBuf,
+    /// Seed of the air links' randomness.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// How the OBUs hand frames to the head units: wsmp (as heard) or raw.
+    #[arg(long, value_enum, default_value_t = ObuForward::Wsmp)]
+    obu_forward: ObuForward,
+}
+
+/// The shipped configs a rehearsal starts from.
+const FIELD_TOML: &str = include_str!("../../bridge/examples/field.toml");
+const MCITY_TOML: &str = include_str!("../../vehicle/examples/mcity.toml");
+/// The shipped car's TemporaryID, "CAR" 1.
+const CAR1_ID: [u8; 4] = [67, 65, 82, 1];
+
+/// Car `index`'s TemporaryID: "CAR" and its number.
+fn car_id(index: u8) -> [u8; 4] {
+    [CAR1_ID[0], CAR1_ID[1], CAR1_ID[2], index + 1]
+}
+
+/// `text` with `from` replaced by `to`; an error if the shipped config no
+/// longer holds `from` (the rehearsal would silently run something else).
+fn replaced(text: &str, from: &str, to: &str, which: &str) -> anyhow::Result<String> {
+    anyhow::ensure!(text.contains(from), "{which} no longer holds `{from}`");
+    Ok(text.replacen(from, to, 1))
+}
+
+/// A child process and where its log goes.
+struct Spawned {
+    name: String,
+    child: Child,
+}
+
+fn spawn(out: &Path, name: &str, args: &[String]) -> anyhow::Result<Spawned> {
+    let exe = std::env::current_exe().context("finding the vrbridge binary")?;
+    let log = std::fs::File::create(out.join("logs").join(format!("{name}.log")))
+        .with_context(|| format!("creating the log of {name}"))?;
+    let child = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .with_context(|| format!("starting {name}"))?;
+    tracing::debug!(name, ?args, "started");
+    Ok(Spawned {
+        name: name.to_string(),
+        child,
+    })
+}
+
+/// Waits for every child until `deadline`; kills the rest. Returns the
+/// names of those that failed or had to be killed.
+fn wait_all(children: &mut [Spawned], deadline: Instant) -> Vec<String> {
+    let mut failed = Vec::new();
+    for s in children.iter_mut() {
+        loop {
+            match s.child.try_wait() {
+                Ok(Some(status)) if status.success() => break,
+                Ok(Some(status)) => {
+                    failed.push(format!("{} ({status})", s.name));
+                    break;
+                }
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(50))
+                }
+                _ => {
+                    let _ = s.child.kill();
+                    let _ = s.child.wait();
+                    failed.push(format!("{} (killed: still running at the end)", s.name));
+                    break;
+                }
+            }
+        }
+    }
+    failed
+}
+
+/// Runs the subcommand.
+pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        (1..=topology::MAX_CARS).contains(&args.cars),
+        "--cars {}: a rehearsal runs 1 to {} cars",
+        args.cars,
+        topology::MAX_CARS
+    );
+    anyhow::ensure!(
+        args.duration.is_finite() && (5.0..=3600.0).contains(&args.duration),
+        "--duration {}: 5 to 3600 seconds",
+        args.duration
+    );
+    let out = &args.out;
+    std::fs::create_dir_all(out.join("logs"))
+        .with_context(|| format!("creating {}", out.display()))?;
+    let centre = topology::centre();
+    let cars: Vec<_> = (0..args.cars).map(topology::car).collect();
+
+    // The shipped configs, with the rehearsal's cars named.
+    let vr_aware: Vec<String> = (0..args.cars)
+        .map(|k| format!("\"{}\"", hex::encode_upper(car_id(k))))
+        .collect();
+    let bridge_toml = replaced(
+        FIELD_TOML,
+        "vr_aware_cars = [\"43415201\"]",
+        &format!("vr_aware_cars = [{}]", vr_aware.join(", ")),
+        "bridge/examples/field.toml",
+    )?;
+    let bridge_config = out.join("bridge.toml");
+    std::fs::write(&bridge_config, bridge_toml)?;
+    let vehicle =
+        vehicle::config::Config::parse(MCITY_TOML).context("vehicle/examples/mcity.toml")?;
+    let route = vehicle
+        .route()
+        .context("the route of vehicle/examples/mcity.toml")?;
+    let stale_after_ms = vehicle.safety.bsm_stale_after_ms as f64;
+    let max_age_ms = vehicle.safety.max_bsm_age_ms as f64;
+    let safe_on_stale = vehicle.safety.require_bsm_link;
+
+    // The radios and the cars, in this process.
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let started = Instant::now();
+    let truth = Arc::new(Mutex::new(VirtualTruth::default()));
+    let rsu_counters = Arc::new(Mutex::new(RsuCounters::default()));
+    let obu_counters: Vec<_> = cars
+        .iter()
+        .map(|_| Arc::new(Mutex::new(ObuCounters::default())))
+        .collect();
+    let traces: Vec<_> = cars
+        .iter()
+        .map(|_| Arc::new(Mutex::new(car_model::CarTrace::default())))
+        .collect();
+    let positions = Arc::new(Mutex::new(vec![None; cars.len()]));
+    let mut children = Vec::new();
+    let outcome: anyhow::Result<()> = runtime.block_on(async {
+        let mut tasks = tokio::task::JoinSet::new();
+        let downlinks = cars.iter().map(|h| h.air_down).collect();
+        {
+            let (truth, counters) = (truth.clone(), rsu_counters.clone());
+            let centre = topology::centre();
+            tasks.spawn(async move { radio::rsu(&centre, downlinks, truth, counters).await });
+        }
+        for (k, hosts) in cars.iter().enumerate() {
+            let counters = obu_counters[k].clone();
+            let (hosts, forward) = (*hosts, args.obu_forward);
+            tasks.spawn(async move {
+                radio::obu(hosts, forward, stale_after_ms, started, counters).await
+            });
+            // Cars 60 m apart, the first one furthest ahead.
+            let setup = car_model::CarSetup {
+                hosts,
+                route: route.clone(),
+                plant: vehicle.plant,
+                start_m: 60.0 * (cars.len() - 1 - k) as f64,
+                start_speed_mps: 12.0,
+            };
+            let (truth, positions, trace) = (truth.clone(), positions.clone(), traces[k].clone());
+            tasks.spawn(async move {
+                car_model::car_model(setup, truth, positions, started, trace).await
+            });
+        }
+        // Let every socket bind before the processes send to them; a bind
+        // error ends the run here.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        if let Some(Ok(Err(err))) = tasks.try_join_next() {
+            return Err(err);
+        }
+        let secs = |s: f64| format!("{s}");
+        let udp = |a: std::net::SocketAddr| format!("udp://{a}");
+        let profile = args.profile.as_str().to_string();
+        for (k, hosts) in cars.iter().enumerate() {
+            let dir = out.join(format!("car{}", k + 1));
+            std::fs::create_dir_all(&dir)?;
+            let air_secs = format!("{}s", args.duration + 3.0);
+            for (name, listen, to, seed) in [
+                ("air-down", hosts.air_down, hosts.obu_radio, 2 * k as u64),
+                ("air-up", hosts.air_up, centre.rsu_radio, 2 * k as u64 + 1),
+            ] {
+                children.push(spawn(
+                    out,
+                    &format!("car{}-{name}", k + 1),
+                    &[
+                        "air".into(),
+                        "--listen".into(),
+                        udp(listen),
+                        "--to".into(),
+                        udp(to),
+                        "--profile".into(),
+                        profile.clone(),
+                        "--seed".into(),
+                        (args.seed * 1000 + seed).to_string(),
+                        "--duration".into(),
+                        air_secs.clone(),
+                        "--stats-json".into(),
+                        dir.join(format!("{name}.json")).display().to_string(),
+                    ],
+                )?);
+            }
+            let config = dir.join("vehicle.toml");
+            let id = car_id(k as u8);
+            std::fs::write(
+                &config,
+                replaced(
+                    MCITY_TOML,
+                    "temporary_id = [67, 65, 82, 1]",
+                    &format!(
+                        "temporary_id = [{}, {}, {}, {}]",
+                        id[0], id[1], id[2], id[3]
+                    ),
+                    "vehicle/examples/mcity.toml",
+                )?,
+            )?;
+            children.push(spawn(
+                out,
+                &format!("car{}-head-unit", k + 1),
+                &[
+                    "vehicle".into(),
+                    "--config".into(),
+                    config.display().to_string(),
+                    "--bsm-in".into(),
+                    udp(hosts.head_unit_bsm_in),
+                    "--bsm-in-allow".into(),
+                    hosts.obu_radio.ip().to_string(),
+                    "--bsm-out".into(),
+                    udp(hosts.obu_from_head_unit),
+                    "--gps".into(),
+                    format!("gpsd://{}", hosts.gpsd),
+                    "--can".into(),
+                    format!("cannelloni://{}", hosts.can),
+                    "--duration".into(),
+                    secs(args.duration),
+                    "--stats-json".into(),
+                    dir.join("head-unit.json").display().to_string(),
+                ],
+            )?);
+        }
+        children.push(spawn(
+            out,
+            "bridge",
+            &[
+                "bridge".into(),
+                "--config".into(),
+                bridge_config.display().to_string(),
+                "--obu".into(),
+                udp(centre.rsu_ifm),
+                "--framing".into(),
+                "ifm".into(),
+                "--listen".into(),
+                udp(centre.bridge_listen),
+                "--allow".into(),
+                centre.rsu_radio.ip().to_string(),
+                "--duration".into(),
+                secs(args.duration),
+                "--record".into(),
+                out.join("bridge.pcapng").display().to_string(),
+                "--stats-json".into(),
+                out.join("bridge.json").display().to_string(),
+            ],
+        )?);
+        tracing::info!(
+            cars = args.cars,
+            profile = args.profile.as_str(),
+            duration_s = args.duration,
+            out = %out.display(),
+            "rehearsal running"
+        );
+        let end =
+            tokio::time::Instant::from_std(started + Duration::from_secs_f64(args.duration + 3.5));
+        loop {
+            tokio::select! {
+                () = tokio::time::sleep_until(end) => break,
+                done = tasks.join_next() => match done {
+                    Some(Ok(Err(err))) => return Err(err),
+                    Some(_) => {}
+                    None => tokio::time::sleep_until(end).await,
+                },
+            }
+        }
+        tasks.shutdown().await;
+        Ok(())
+    });
+    let failed = wait_all(&mut children, Instant::now() + Duration::from_secs(10));
+    outcome?;
+    let run = report::Run {
+        profile: args.profile,
+        cars: args.cars,
+        duration_s: args.duration,
+        seed: args.seed,
+        obu_forward: args.obu_forward,
+        stale_after_ms,
+        max_age_ms,
+        safe_on_stale,
+        failed_processes: failed,
+        rsu: rsu_counters.lock().expect("rsu").clone(),
+        obus: obu_counters
+            .iter()
+            .map(|c| c.lock().expect("obu").clone())
+            .collect(),
+        traces: traces
+            .iter()
+            .map(|t| t.lock().expect("trace").clone())
+            .collect(),
+    };
+    let summary = report::write(out, &run)?;
+    println!("{}", summary.line());
+    Ok(if summary.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}

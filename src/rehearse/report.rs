@@ -1,0 +1,399 @@
+//! A rehearsal's figures and checks: every component's counters gathered
+//! into `summary.json`, a page for people (`report.html`), and the checks
+//! a team needs before the track: no collision, no BSM older than the
+//! bound acted on, safe mode whenever the BSM link went quiet, every car in
+//! the simulation and heard by the bridge.
+
+use super::car_model::CarTrace;
+use super::radio::{ObuCounters, ObuForward, RsuCounters};
+use air::ProfileName;
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// What the rehearsal ran and what its in-process parts counted.
+pub(crate) struct Run {
+    pub(crate) profile: ProfileName,
+    pub(crate) cars: u8,
+    pub(crate) duration_s: f64,
+    pub(crate) seed: u64,
+    pub(crate) obu_forward: ObuForward,
+    pub(crate) stale_after_ms: f64,
+    pub(crate) max_age_ms: f64,
+    pub(crate) safe_on_stale: bool,
+    pub(crate) failed_processes: Vec<String>,
+    pub(crate) rsu: RsuCounters,
+    pub(crate) obus: Vec<ObuCounters>,
+    pub(crate) traces: Vec<CarTrace>,
+}
+
+/// One check and its outcome.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct Check {
+    name: String,
+    passed: bool,
+    detail: String,
+}
+
+/// The written summary, for the exit line and status.
+pub(crate) struct Summary {
+    checks: Vec<Check>,
+    value: Value,
+}
+
+impl Summary {
+    /// Whether every check passed.
+    pub(crate) fn passed(&self) -> bool {
+        self.checks.iter().all(|c| c.passed)
+    }
+
+    /// One line for stdout.
+    pub(crate) fn line(&self) -> String {
+        let failed: Vec<_> = self
+            .checks
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name.as_str())
+            .collect();
+        let age = |k: usize| self.value["cars"][k]["downlink"]["age_p99_ms"].as_f64();
+        format!(
+            "rehearsal {}: {} checks {}; downlink age p99 {}",
+            self.value["profile"].as_str().unwrap_or("?"),
+            self.checks.len(),
+            if failed.is_empty() {
+                "passed".to_string()
+            } else {
+                format!("FAILED: {}", failed.join(", "))
+            },
+            (0..self.value["cars"].as_array().map_or(0, Vec::len))
+                .map(|k| age(k).map_or("n/a".into(), |a| format!("{a:.1} ms")))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }
+}
+
+fn read_json(path: &Path) -> Value {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| serde_json::from_str(&text).ok())
+        .unwrap_or(Value::Null)
+}
+
+fn check(
+    checks: &mut Vec<Check>,
+    name: impl Into<String>,
+    passed: bool,
+    detail: impl Into<String>,
+) {
+    checks.push(Check {
+        name: name.into(),
+        passed,
+        detail: detail.into(),
+    });
+}
+
+/// The share of `part` in `whole`, percent.
+fn percent(part: Option<u64>, whole: Option<u64>) -> Option<f64> {
+    match (part, whole) {
+        (Some(p), Some(w)) if w > 0 => Some(100.0 * p as f64 / w as f64),
+        _ => None,
+    }
+}
+
+/// Gathers, checks and writes `summary.json` and `report.html` into `out`.
+pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
+    let bridge = read_json(&out.join("bridge.json"));
+    let mut checks = Vec::new();
+    check(
+        &mut checks,
+        "every process ran to its end",
+        run.failed_processes.is_empty(),
+        if run.failed_processes.is_empty() {
+            "all exited 0".to_string()
+        } else {
+            run.failed_processes.join("; ")
+        },
+    );
+    let joined = bridge["core"]["cars_joined"].as_u64().unwrap_or(0);
+    check(
+        &mut checks,
+        "every car joined the simulation",
+        joined >= u64::from(run.cars),
+        format!("{joined} of {} cars joined", run.cars),
+    );
+    let mut cars = Vec::new();
+    for k in 0..usize::from(run.cars) {
+        let dir = out.join(format!("car{}", k + 1));
+        let head_unit = read_json(&dir.join("head-unit.json"));
+        let down = read_json(&dir.join("air-down.json"));
+        let up = read_json(&dir.join("air-up.json"));
+        let trace = &run.traces[k];
+        let obu = &run.obus[k];
+        let name = format!("car{}", k + 1);
+        check(
+            &mut checks,
+            format!("{name}: no collision"),
+            trace.collisions == 0,
+            if trace.collisions == 0 {
+                "0 collisions".to_string()
+            } else {
+                format!(
+                    "{} collisions, with {:?}",
+                    trace.collisions, trace.collided_with
+                )
+            },
+        );
+        let max_age = head_unit["bsm_age"]["max_ms"].as_f64();
+        let fresh = head_unit["bsm_fresh"].as_u64().unwrap_or(0);
+        check(
+            &mut checks,
+            format!(
+                "{name}: BSMs acted on, none older than {} ms",
+                run.max_age_ms
+            ),
+            fresh > 0 && max_age.is_some_and(|a| a <= run.max_age_ms),
+            format!(
+                "{fresh} acted on, the oldest {}",
+                max_age.map_or("none".into(), |a| format!("{a:.1} ms"))
+            ),
+        );
+        check(
+            &mut checks,
+            format!("{name}: driven by its CAN"),
+            trace.can_commands > 0,
+            format!(
+                "{} speed commands on CAN, {} in safe mode",
+                trace.can_commands, trace.can_safe_commands
+            ),
+        );
+        // Every silence of the BSM link longer than the stale bound (plus
+        // a cycle) must show SAFE on the car's CAN before it ends.
+        let cycle_ms = 20.0;
+        let unanswered: Vec<_> = obu
+            .stale_gaps
+            .iter()
+            .filter(|(_, len)| *len > run.stale_after_ms + 2.0 * cycle_ms)
+            .filter(|(start, len)| {
+                !trace
+                    .safe_at_ms
+                    .iter()
+                    .any(|t| *t >= start + run.stale_after_ms && *t <= start + len + cycle_ms)
+            })
+            .collect();
+        let long_gaps = obu
+            .stale_gaps
+            .iter()
+            .filter(|(_, l)| *l > run.stale_after_ms + 2.0 * cycle_ms)
+            .count();
+        check(
+            &mut checks,
+            format!("{name}: safe mode whenever the BSM link went quiet"),
+            !run.safe_on_stale || unanswered.is_empty(),
+            format!(
+                "{long_gaps} silences over {} ms, {} without SAFE on CAN{}",
+                run.stale_after_ms,
+                unanswered.len(),
+                if run.safe_on_stale {
+                    ""
+                } else {
+                    " (require_bsm_link is off)"
+                }
+            ),
+        );
+        let applied = bridge["core"]["car_bsms_applied"].as_u64().unwrap_or(0);
+        let sent = head_unit["own_bsm_sent"].as_u64();
+        let (received, lost) = (down["received"].as_u64(), down["lost"].as_u64());
+        cars.push(json!({
+            "name": name,
+            "distance_m": trace.distance_m,
+            "collisions": trace.collisions,
+            "can_commands": trace.can_commands,
+            "can_safe_commands": trace.can_safe_commands,
+            "gps_clients": trace.gps_clients,
+            "downlink": {
+                "air": down,
+                "loss_pct": percent(lost, received),
+                "obu_heard": obu.heard,
+                "obu_forwarded": obu.forwarded,
+                "longest_gap_ms": obu.longest_gap_ms,
+                "stale_gaps": obu.stale_gaps.len(),
+                "head_unit_frames": head_unit["bsm_frames"],
+                "fresh": head_unit["bsm_fresh"],
+                "stale": head_unit["bsm_stale"],
+                "future": head_unit["bsm_future"],
+                "untimed": head_unit["bsm_untimed"],
+                "age_p50_ms": head_unit["bsm_age"]["p50_ms"],
+                "age_p99_ms": head_unit["bsm_age"]["p99_ms"],
+                "age_max_ms": head_unit["bsm_age"]["max_ms"],
+            },
+            "uplink": {
+                "own_bsm_sent": sent,
+                "obu_on_air": obu.own_bsms,
+                "air": up,
+                "loss_pct": percent(up["lost"].as_u64(), up["received"].as_u64()),
+            },
+            "safety": head_unit["safety"],
+            "head_unit": head_unit,
+        }));
+        let _ = applied;
+    }
+    let applied = bridge["core"]["car_bsms_applied"].as_u64().unwrap_or(0);
+    check(
+        &mut checks,
+        "the bridge applied the cars' BSMs",
+        applied > 0,
+        format!(
+            "{applied} car BSMs applied; RSU forwarded {}",
+            run.rsu.forwarded
+        ),
+    );
+    let value = json!({
+        "profile": run.profile.as_str(),
+        "air_profile": run.profile.profile(),
+        "cars_count": run.cars,
+        "duration_s": run.duration_s,
+        "seed": run.seed,
+        "obu_forward": run.obu_forward,
+        "passed": checks.iter().all(|c| c.passed),
+        "checks": checks,
+        "rsu": run.rsu,
+        "bridge": bridge,
+        "cars": cars,
+        "speed_traces": run.traces.iter().map(|t| &t.samples).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&value)?,
+    )?;
+    std::fs::write(out.join("report.html"), html(&value, &checks, run))?;
+    Ok(Summary { checks, value })
+}
+
+fn cell(v: &Value) -> String {
+    match v {
+        Value::Null => "–".into(),
+        Value::Number(n) => n.as_f64().map_or(n.to_string(), |x| {
+            if x.fract() == 0.0 {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.1}")
+            }
+        }),
+        other => other.to_string(),
+    }
+}
+
+fn html(value: &Value, checks: &[Check], run: &Run) -> String {
+    let mut page = String::from(
+        "<!doctype html><meta charset=utf-8><title>vrbridge rehearsal</title>\
+         <style>body{font:14px sans-serif;margin:2em}table{border-collapse:collapse}\
+         td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}td:first-child{text-align:left}\
+         .ok{color:#070}.bad{color:#b00;font-weight:bold}</style>",
+    );
+    page += &format!(
+        "<h1>Rehearsal: {} channel, {} car(s), {} s</h1><h2>Checks</h2><table>",
+        run.profile.as_str(),
+        run.cars,
+        run.duration_s
+    );
+    for c in checks {
+        let (class, word) = if c.passed {
+            ("ok", "passed")
+        } else {
+            ("bad", "FAILED")
+        };
+        page += &format!(
+            "<tr><td>{}</td><td class={class}>{word}</td><td>{}</td></tr>",
+            html_escape(&c.name),
+            html_escape(&c.detail)
+        );
+    }
+    page +=
+        "</table><h2>Links</h2><table><tr><th>car</th><th>down: air received</th><th>lost %</th>\
+             <th>duplicated</th><th>reordered</th><th>head unit fresh</th><th>stale</th>\
+             <th>age p50 ms</th><th>p99 ms</th><th>max ms</th><th>longest gap ms</th>\
+             <th>up: own BSMs</th><th>lost %</th></tr>";
+    for car in value["cars"].as_array().into_iter().flatten() {
+        let d = &car["downlink"];
+        let u = &car["uplink"];
+        page += &format!(
+            "<tr><td>{}</td>{}</tr>",
+            car["name"].as_str().unwrap_or("?"),
+            [
+                &d["air"]["received"],
+                &d["loss_pct"],
+                &d["air"]["duplicated"],
+                &d["air"]["reordered"],
+                &d["fresh"],
+                &d["stale"],
+                &d["age_p50_ms"],
+                &d["age_p99_ms"],
+                &d["age_max_ms"],
+                &d["longest_gap_ms"],
+                &u["own_bsm_sent"],
+                &u["loss_pct"],
+            ]
+            .iter()
+            .map(|v| format!("<td>{}</td>", cell(v)))
+            .collect::<String>()
+        );
+    }
+    page += "</table><h2>Speed</h2>";
+    for (k, trace) in run.traces.iter().enumerate() {
+        page += &format!("<h3>car{}</h3>{}", k + 1, speed_svg(trace));
+    }
+    page
+}
+
+fn html_escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The car's speed and command over time, safe mode shaded.
+fn speed_svg(trace: &CarTrace) -> String {
+    let (w, h) = (720.0, 220.0);
+    let t_max = trace.samples.last().map_or(1.0, |s| s.t_s.max(1.0));
+    let v_max = trace
+        .samples
+        .iter()
+        .map(|s| s.speed_mps.max(s.command_mps.unwrap_or(0.0)))
+        .fold(1.0, f64::max)
+        * 1.1;
+    let x = |t: f64| 40.0 + (w - 50.0) * t / t_max;
+    let y = |v: f64| h - 20.0 - (h - 30.0) * v / v_max;
+    let mut svg = format!("<svg width={w} height={h} xmlns='http://www.w3.org/2000/svg'>");
+    for s in trace.samples.iter().filter(|s| s.safe) {
+        svg += &format!(
+            "<rect x={:.1} y=10 width=3 height={:.0} fill='#fdd'/>",
+            x(s.t_s),
+            h - 30.0
+        );
+    }
+    let line = |pick: &dyn Fn(&super::car_model::Sample) -> Option<f64>| {
+        trace
+            .samples
+            .iter()
+            .filter_map(|s| pick(s).map(|v| format!("{:.1},{:.1}", x(s.t_s), y(v))))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    svg += &format!(
+        "<polyline fill=none stroke='#888' stroke-dasharray='4 3' points='{}'/>",
+        line(&|s| s.command_mps)
+    );
+    svg += &format!(
+        "<polyline fill=none stroke='#03c' stroke-width=2 points='{}'/>",
+        line(&|s| Some(s.speed_mps))
+    );
+    svg += &format!(
+        "<text x=40 y={:.0} font-size=11>0 s</text><text x={:.0} y={:.0} font-size=11>{t_max:.0} s</text>\
+         <text x=2 y=20 font-size=11>{v_max:.0} m/s</text></svg>",
+        h - 5.0,
+        w - 40.0,
+        h - 5.0
+    );
+    svg
+}
