@@ -191,7 +191,7 @@ pub(crate) async fn car_model(
                 let state = plant.step(target, now.duration_since(last_step).as_secs_f64());
                 last_step = now;
                 ticks += 1;
-                if ticks % 5 != 0 {
+                if !ticks.is_multiple_of(5) {
                     continue;
                 }
                 let _ = report_tx.send(tpv(&setup.route, &plant, unix_ms_now()));
