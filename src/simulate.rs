@@ -3,8 +3,8 @@
 //! optional speed-profile plots like the paper's figures.
 
 use anyhow::{bail, Context};
+use corridor::{Mode, RunConfig, Scenario, SimReport, SpeedTraces};
 use indicatif::{ProgressBar, ProgressStyle};
-use sim_adapter::{Mode, RunConfig, Scenario, SimReport, SpeedTraces};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -91,7 +91,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     );
     bar.set_message(format!("{} seed {seed}", mode.as_str()));
     let started = std::time::Instant::now();
-    let (report, traces) = sim_adapter::run(&scenario, config, duration_s, |t| {
+    let (report, traces) = corridor::run(&scenario, config, duration_s, |t| {
         bar.set_position(t as u64)
     })
     .context("starting the simulator")?;

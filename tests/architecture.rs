@@ -12,12 +12,23 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("j2735", &[]),
     ("controller", &[]),
     ("geodesy", &[]),
-    ("sim_adapter", &["controller"]),
+    ("sim_adapter", &[]),
+    ("corridor", &["sim_adapter", "controller", "geodesy"]),
+    // SUMO's own TCP (std::net) is its I/O; no async runtime.
+    ("sumo", &["sim_adapter", "controller", "geodesy"]),
     ("recordings", &["j2735"]),
     ("transport", &["j2735", "recordings"]),
     (
         "bridge",
-        &["j2735", "sim_adapter", "recordings", "transport", "geodesy"],
+        &[
+            "j2735",
+            "sim_adapter",
+            "corridor",
+            "sumo",
+            "recordings",
+            "transport",
+            "geodesy",
+        ],
     ),
     (
         "vehicle",
@@ -31,6 +42,7 @@ const THINKING: &[&str] = &[
     "controller",
     "geodesy",
     "sim_adapter",
+    "corridor",
     "recordings",
 ];
 
@@ -52,7 +64,8 @@ const CLOCK_FREE: &[(&str, &[&str])] = &[
     ("controller/src", &[]),
     ("geodesy/src", &[]),
     ("recordings/src", &[]),
-    ("sim-adapter/src", &["sumo"]),
+    ("sim-adapter/src", &[]),
+    ("corridor/src", &[]),
     ("vehicle/src", &["shell"]),
 ];
 

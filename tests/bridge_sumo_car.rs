@@ -55,7 +55,7 @@ fn car_fix() -> (f64, f64) {
 /// fcd-output added: the `.sumocfg` to launch and the fcd file.
 fn corridor_with_fcd() -> (PathBuf, PathBuf) {
     let dir = temp_path("sumo");
-    let cfg = sim_adapter::sumo::bundled_scenario(&dir).expect("bundled corridor builds");
+    let cfg = sumo::bundled_scenario(&dir).expect("bundled corridor builds");
     let fcd = temp_path("car-fcd.xml");
     let text = std::fs::read_to_string(&cfg).unwrap();
     let output = format!(

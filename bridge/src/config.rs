@@ -3,8 +3,8 @@
 //! errors, so a typo never silently changes a field test.
 
 use crate::error::BridgeError;
+use corridor::Mode;
 use serde::Deserialize;
-use sim_adapter::Mode;
 use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
 use std::path::{Path, PathBuf};
 use transport::{Framing, MqttUrl};

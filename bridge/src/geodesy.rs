@@ -1,4 +1,5 @@
-//! Local metres ↔ WGS84: the shared `geodesy` crate, so the bridge and the
-//! head unit put a position at the same latitude and longitude.
+//! Local metres ↔ WGS84: the shared `geodesy` crate's one [`Origin`] (built
+//! once, with the site's height), so the simulators, the bridge and the head
+//! unit put a position at the same latitude and longitude.
 
-pub use ::geodesy::*;
+pub use ::geodesy::{Origin, Origin as LocalOrigin, Wgs84};

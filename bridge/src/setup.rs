@@ -5,9 +5,10 @@ use crate::error::BridgeError;
 use crate::geodesy::{LocalOrigin, Wgs84};
 use crate::sim_area::SimArea;
 use crate::sumo_grid::{calibrate, Projected};
-use sim_adapter::sumo::{SumoConfig, SumoSimulator};
-use sim_adapter::{trajectory, Corridor, RunConfig, Scenario, Simulator};
+use corridor::{Corridor, RunConfig, Scenario};
+use sim_adapter::{trajectory, Simulator};
 use std::path::PathBuf;
+use sumo::{SumoConfig, SumoSimulator};
 
 /// What the loop runs on: the simulator, its step and the local origin.
 pub struct SimSetup {
@@ -129,11 +130,11 @@ fn corridor(config: &BridgeConfig) -> Result<Corridor, BridgeError> {
 fn sumo(config: &BridgeConfig) -> Result<SumoSimulator, BridgeError> {
     let s = &config.simulator;
     let step_s = step_s_or_default(config);
-    let sumo_error = |e: sim_adapter::sumo::SumoError| BridgeError::Scenario(format!("SUMO: {e}"));
+    let sumo_error = |e: sumo::SumoError| BridgeError::Scenario(format!("SUMO: {e}"));
     let sumo_cfg = match &s.sumo_cfg {
         Some(path) => path.clone(),
         None if s.sumo_connect.is_some() => PathBuf::new(),
-        None => sim_adapter::sumo::bundled_scenario(&sumo_cache_dir()).map_err(sumo_error)?,
+        None => sumo::bundled_scenario(&sumo_cache_dir()).map_err(sumo_error)?,
     };
     let sumo_config = SumoConfig::bundled(sumo_cfg, step_s);
     match &s.sumo_connect {

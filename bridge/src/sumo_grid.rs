@@ -121,9 +121,9 @@ impl<S: Simulator> Simulator for Projected<S> {
 /// The tangent-plane origin and grid correction of a geo-referenced SUMO,
 /// from three convertGeo calls; `None` when SUMO's network has no projection.
 pub fn calibrate(
-    sumo: &mut sim_adapter::sumo::SumoSimulator,
+    sumo: &mut sumo::SumoSimulator,
     height_m: f64,
-) -> Result<Option<(LocalOrigin, GridCorrection)>, sim_adapter::sumo::SumoError> {
+) -> Result<Option<(LocalOrigin, GridCorrection)>, sumo::SumoError> {
     let geo = |p: Option<(f64, f64)>| {
         p.map(|(latitude_deg, longitude_deg)| Wgs84 {
             latitude_deg,

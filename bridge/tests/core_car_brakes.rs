@@ -3,7 +3,8 @@
 //! the same run without the car.
 
 use bridge::{BridgeCore, CoreConfig, LocalOrigin, SimClock, Wgs84};
-use sim_adapter::{Corridor, Driver, Mode, RunConfig, Scenario, Simulator};
+use corridor::{Corridor, Mode, RunConfig, Scenario};
+use sim_adapter::{Driver, Simulator};
 
 const EPOCH_MS: i64 = 1_704_067_200_000;
 const STEP_S: f64 = 0.1;

@@ -3,18 +3,24 @@
 //!
 //! Two levels, both pure functions of their arguments (time included):
 //! - [`merge_time`]: the upper level assigns each vehicle entering a control
-//!   zone its merge time `t_m`, first come first served (Eqs. 7-8).
+//!   zone its merge time `t_m`, first come first served (Eqs. 7-8), from
+//!   the zone's queue ([`fcfs`]).
 //! - [`profile`]: the lower level plans the energy-optimal acceleration
 //!   profile that reaches the merging zone exactly at `t_m` (Eqs. 20-22),
-//!   with constrained arcs where the speed or control bounds bind.
+//!   with constrained arcs where the speed or control bounds bind; a zone
+//!   passage ([`passage`]) plans it, or moves the merge time later.
 
 #![warn(missing_docs)]
 
 pub mod bounds;
+pub mod fcfs;
 pub mod merge_time;
+pub mod passage;
 pub mod profile;
 mod travel_time;
 
 pub use bounds::*;
+pub use fcfs::{FcfsQueue, QueueEntry};
 pub use merge_time::*;
+pub use passage::{plan_or_delay, EntrySpeed, PlanRequest, Planned, PLAN_HORIZON_S};
 pub use profile::*;

@@ -6,6 +6,12 @@
 //! normal). Points go plane → ECEF → geodetic; the height above the
 //! ellipsoid that the plane gains away from the origin (about 2 m at 5 km)
 //! is dropped, which moves the horizontal position by about a millimetre.
+//!
+//! Roads in the local frame are [`Polyline`]s.
+
+mod polyline;
+
+pub use polyline::{heading_deg, Polyline, PolylineError, Pose, Projection};
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -27,9 +33,11 @@ pub struct Wgs84 {
     pub longitude_deg: f64,
 }
 
-/// The origin of the local frame and the rotations in and out of it.
+/// The origin of the local frame and the rotations in and out of it, built
+/// once (the rotations and the origin's ECEF position are computed in
+/// [`Origin::new`], not per call).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LocalOrigin {
+pub struct Origin {
     origin: Wgs84,
     height_m: f64,
     ecef_m: Vector3<f64>,
@@ -73,16 +81,19 @@ pub fn ecef_to_geodetic(p: &Vector3<f64>) -> (f64, f64, f64) {
     (lat.to_degrees(), lon.to_degrees(), height)
 }
 
-impl LocalOrigin {
+/// The name the bridge and the head unit import [`Origin`] by.
+pub type LocalOrigin = Origin;
+
+impl Origin {
     /// The tangent plane at `origin`, `height_m` above the ellipsoid.
-    pub fn new(origin: Wgs84, height_m: f64) -> LocalOrigin {
+    pub fn new(origin: Wgs84, height_m: f64) -> Origin {
         let (lat, lon) = (
             origin.latitude_deg.to_radians(),
             origin.longitude_deg.to_radians(),
         );
         let (sl, cl, so, co) = (lat.sin(), lat.cos(), lon.sin(), lon.cos());
         let ecef_to_enu = Matrix3::new(-so, co, 0.0, -sl * co, -sl * so, cl, cl * co, cl * so, sl);
-        LocalOrigin {
+        Origin {
             origin,
             height_m,
             ecef_m: geodetic_to_ecef(origin.latitude_deg, origin.longitude_deg, height_m),
@@ -93,6 +104,32 @@ impl LocalOrigin {
     /// The origin.
     pub fn origin(&self) -> Wgs84 {
         self.origin
+    }
+
+    /// The origin's height above the ellipsoid, metres.
+    pub fn height_m(&self) -> f64 {
+        self.height_m
+    }
+
+    /// Local east, north, up metres → WGS84 and height above the ellipsoid.
+    pub fn enu_to_wgs84(&self, east_m: f64, north_m: f64, up_m: f64) -> (Wgs84, f64) {
+        let enu = Vector3::new(east_m, north_m, up_m);
+        let ecef = self.ecef_m + self.ecef_to_enu.transpose() * enu;
+        let (latitude_deg, longitude_deg, height_m) = ecef_to_geodetic(&ecef);
+        (
+            Wgs84 {
+                latitude_deg,
+                longitude_deg,
+            },
+            height_m,
+        )
+    }
+
+    /// WGS84 and height above the ellipsoid → local east, north, up metres.
+    pub fn wgs84_to_enu(&self, position: Wgs84, height_m: f64) -> [f64; 3] {
+        let ecef = geodetic_to_ecef(position.latitude_deg, position.longitude_deg, height_m);
+        let enu = self.ecef_to_enu * (ecef - self.ecef_m);
+        [enu.x, enu.y, enu.z]
     }
 
     /// Local metres (x east, y north) → WGS84.
@@ -107,7 +144,7 @@ impl LocalOrigin {
     }
 
     /// WGS84 (at the origin's height) → local metres (x east, y north),
-    /// the inverse of [`LocalOrigin::to_wgs84`] within a millimetre near the origin.
+    /// the inverse of [`Origin::to_wgs84`] within a millimetre near the origin.
     pub fn to_local(&self, position: Wgs84) -> (f64, f64) {
         // Put the point back on the plane: the plane lies `d²/2R` above the
         // ellipsoid at distance d, so project along the origin's up axis.
@@ -123,7 +160,7 @@ mod tests {
 
     #[test]
     fn origin_maps_to_itself_and_round_trips() {
-        let o = LocalOrigin::new(
+        let o = Origin::new(
             Wgs84 {
                 latitude_deg: 42.2995,
                 longitude_deg: -83.6985,
@@ -140,6 +177,23 @@ mod tests {
                 "{bx} {by}"
             );
         }
+    }
+
+    #[test]
+    fn enu_with_height_round_trips_and_up_is_height() {
+        let o = Origin::new(
+            Wgs84 {
+                latitude_deg: 42.2995,
+                longitude_deg: -83.6985,
+            },
+            250.0,
+        );
+        let (p, h) = o.enu_to_wgs84(0.0, 0.0, 12.0);
+        assert!((h - 262.0).abs() < 1e-6, "{h}");
+        assert!((p.latitude_deg - 42.2995).abs() < 1e-12);
+        let (q, hq) = o.enu_to_wgs84(300.0, -120.0, 5.0);
+        let [e, n, u] = o.wgs84_to_enu(q, hq);
+        assert!((e - 300.0).abs() < 1e-6 && (n + 120.0).abs() < 1e-6 && (u - 5.0).abs() < 1e-6);
     }
 
     #[test]

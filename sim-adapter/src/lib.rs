@@ -1,41 +1,16 @@
-//! Traffic simulators behind one [`Simulator`] trait, and the built-in
-//! corridor simulator of the paper's Mcity test route.
+//! Traffic simulators behind one [`Simulator`] trait: the trait, the
+//! snapshots and vehicle states it exchanges, its error, and playback of
+//! recorded trajectories.
 //!
-//! The corridor ([`Corridor`]) runs human drivers (Wiedemann 99 or IDM, with
-//! gap acceptance at merges and roundabouts) and CAVs under the VD controller
-//! (the `controller` crate) inside control zones, on a network described by a
-//! scenario file ([`Scenario`], default `scenarios/mcity-corridor.toml`). It
-//! does no I/O and reads no clock, is deterministic for a seed, measures
-//! travel time and energy (MPGe) per zone and for the corridor, and counts
-//! collisions and CAV bound violations ([`SimReport`]).
+//! The simulators themselves live in their own crates: the built-in Mcity
+//! corridor in `corridor`, SUMO over TraCI in `sumo`. This crate does no I/O
+//! and reads no clock (trajectory [`trajectory::load`] only reads the file it
+//! is given).
 
-mod arrivals;
-mod cav;
-mod coordinator;
-mod corridor;
-mod driving;
-pub mod energy;
-pub mod gap_acceptance;
-pub mod human;
-pub mod idm;
-mod leader;
-mod metrics;
-mod network;
-pub mod rng;
-pub mod route;
-pub mod scenario;
 mod simulator;
-pub mod sumo;
-mod trace;
 pub mod trajectory;
-mod vehicle;
-pub mod w99;
 
-pub use corridor::{run, Corridor, RunConfig};
-pub use metrics::{ControllerCounts, Mode, NamedFigures, SimReport, ViolationCounts, ZoneReport};
-pub use scenario::{Scenario, ScenarioError, MCITY_CORRIDOR_TOML};
 pub use simulator::{
     Driver, ExternalPosition, ExternalState, SimError, Simulator, Snapshot, VehicleId,
     VehicleState, ZoneStatus,
 };
-pub use trace::{SpeedTrace, SpeedTraces, ZoneSpan};

@@ -318,7 +318,7 @@ impl Car {
 mod tests {
     use super::*;
     use crate::bench::route::car_route;
-    use sim_adapter::Scenario;
+    use corridor::Scenario;
     use vehicle::geodesy::GeoOrigin;
 
     fn car(driver: CarDriver) -> Car {

@@ -6,13 +6,13 @@
 //! traffic; this is that human, seeing the virtual vehicles only through
 //! their BSMs. Pure: time is an argument.
 
-use sim_adapter::gap_acceptance::{Downstream, GapRule, PriorityVehicle, Yielding};
-use sim_adapter::human::{self, Situation};
-use sim_adapter::idm::Leader;
-use sim_adapter::rng::SplitMix64;
-use sim_adapter::scenario::{HumanModel, HumanSpec, Priority};
-use sim_adapter::w99::W99Noise;
-use sim_adapter::Scenario;
+use corridor::gap_acceptance::{Downstream, GapRule, PriorityVehicle, Yielding};
+use corridor::human::{self, Situation};
+use corridor::idm::Leader;
+use corridor::rng::SplitMix64;
+use corridor::scenario::{HumanModel, HumanSpec, Priority};
+use corridor::w99::W99Noise;
+use corridor::Scenario;
 use std::collections::HashMap;
 use vehicle::following::{LaneAhead, VehicleAhead};
 use vehicle::route::{Route, RouteConfig, SpeedLimit};

@@ -187,7 +187,7 @@ struct CarPath {
 
 impl CarPath {
     fn new(config: &BenchConfig, can_log: &Path) -> anyhow::Result<CarPath> {
-        let scenario = sim_adapter::Scenario::mcity_corridor();
+        let scenario = corridor::Scenario::mcity_corridor();
         let route = car_route(
             &scenario,
             GeoOrigin {

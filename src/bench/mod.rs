@@ -133,10 +133,10 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading scenario {}", path.display()))?;
-            sim_adapter::Scenario::from_toml(&text)
+            corridor::Scenario::from_toml(&text)
                 .with_context(|| format!("scenario {}", path.display()))?
         }
-        None => sim_adapter::Scenario::mcity_corridor(),
+        None => corridor::Scenario::mcity_corridor(),
     };
     // Only virtual vehicles entering after the bench's warm-up are measured.
     scenario.warmup_s = config.warmup_s;

@@ -1,8 +1,8 @@
 //! The car's route, built from the simulator's scenario so the head unit and
 //! the simulator agree on every metre (geometry, limits, zones).
 
-use sim_adapter::scenario::ZoneKind;
-use sim_adapter::Scenario;
+use corridor::scenario::ZoneKind;
+use corridor::Scenario;
 use vehicle::geodesy::GeoOrigin;
 use vehicle::route::{Route, RouteConfig, SpeedLimit, Zone, ZoneRelation};
 

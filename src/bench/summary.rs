@@ -126,7 +126,7 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
-fn traffic_figures(r: &sim_adapter::SimReport) -> Figures {
+fn traffic_figures(r: &corridor::SimReport) -> Figures {
     Figures {
         travel_time_s: r
             .travel_time_s

@@ -3,7 +3,7 @@
 //! kinetic-energy neutral) and over the corridor (start to end of route).
 //! Pure: fed one integration step at a time.
 
-use sim_adapter::energy::{mpge, EnergyModel};
+use corridor::energy::{mpge, EnergyModel};
 
 /// One measured stretch of the route.
 #[derive(Debug, Clone)]
@@ -135,7 +135,7 @@ impl TripMeter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_adapter::Scenario;
+    use corridor::Scenario;
 
     #[test]
     fn a_steady_car_takes_length_over_speed() {

@@ -229,7 +229,7 @@ pub fn check_run(out: &Path, stdout: &str) {
 /// recording: integrating the recorded speeds over the recorded secMarks
 /// finds the zone crossings, and so the same travel times.
 fn check_against_recording(out: &Path, s: &serde_json::Value) {
-    let scenario = sim_adapter::Scenario::mcity_corridor();
+    let scenario = corridor::Scenario::mcity_corridor();
     let config =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml")).unwrap();
     assert!(config.contains("temporary_id = [0xCA, 0xFE, 0x00, 0x01]"));

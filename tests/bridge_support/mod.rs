@@ -140,7 +140,7 @@ pub fn dense_scenario(name: &str, main_flow_veh_per_h: f64) -> PathBuf {
 fn sim_adapter_scenario() -> String {
     std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/sim-adapter/scenarios/mcity-corridor.toml"
+        "/corridor/scenarios/mcity-corridor.toml"
     ))
     .expect("the built-in scenario file")
 }
