@@ -48,6 +48,8 @@ pub enum PolylineError {
 pub struct Polyline {
     points: Vec<[f64; 2]>,
     cumulative_m: Vec<f64>,
+    /// Bounding box: (min east, min north, max east, max north).
+    bounds_m: [f64; 4],
 }
 
 /// Consecutive points closer than this are merged: a zero-length segment has
@@ -77,9 +79,26 @@ impl Polyline {
             total += dist(w[0], w[1]);
             cumulative_m.push(total);
         }
+        let bounds_m = kept.iter().fold(
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |b, p| {
+                [
+                    b[0].min(p[0]),
+                    b[1].min(p[1]),
+                    b[2].max(p[0]),
+                    b[3].max(p[1]),
+                ]
+            },
+        );
         Ok(Polyline {
             points: kept,
             cumulative_m,
+            bounds_m,
         })
     }
 
@@ -158,6 +177,58 @@ impl Polyline {
     }
 }
 
+impl Polyline {
+    /// The nearest point of the line to `(x_m, y_m)` if it is at most
+    /// `max_offset_m` away, else None. Meant for many points of which most
+    /// are far (every BSM heard): a point outside the line's bounding box
+    /// grown by `max_offset_m`, and segments outside the point's reach, are
+    /// rejected before any distance is computed. Agrees with
+    /// [`Polyline::project`] wherever that is within `max_offset_m`.
+    pub fn project_near(&self, x_m: f64, y_m: f64, max_offset_m: f64) -> Option<Projection> {
+        if !(x_m.is_finite() && y_m.is_finite()) || max_offset_m.is_nan() {
+            return None;
+        }
+        let [min_x, min_y, max_x, max_y] = self.bounds_m;
+        let m = max_offset_m;
+        if x_m < min_x - m || x_m > max_x + m || y_m < min_y - m || y_m > max_y + m {
+            return None;
+        }
+        let mut best: Option<(usize, f64, f64)> = None; // (segment, f, squared offset)
+        let mut limit2 = if m.is_finite() { m * m } else { f64::INFINITY };
+        for (i, w) in self.points.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let reach = limit2.sqrt();
+            if x_m < a[0].min(b[0]) - reach
+                || x_m > a[0].max(b[0]) + reach
+                || y_m < a[1].min(b[1]) - reach
+                || y_m > a[1].max(b[1]) + reach
+            {
+                continue;
+            }
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let f = (((x_m - a[0]) * dx + (y_m - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            let d2 = (x_m - a[0] - f * dx).powi(2) + (y_m - a[1] - f * dy).powi(2);
+            if d2 <= limit2 && best.is_none_or(|(_, _, b2)| d2 < b2) {
+                best = Some((i, f, d2));
+                limit2 = d2;
+            }
+        }
+        best.map(|(i, f, d2)| {
+            let (a, b) = (self.points[i], self.points[i + 1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let (px, py) = (a[0] + f * dx, a[1] + f * dy);
+            let offset_m = d2.sqrt();
+            let side = dx * (y_m - py) - dy * (x_m - px);
+            Projection {
+                distance_m: self.cumulative_m[i]
+                    + f * (self.cumulative_m[i + 1] - self.cumulative_m[i]),
+                offset_m,
+                left_m: if side < 0.0 { -offset_m } else { offset_m },
+            }
+        })
+    }
+}
+
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
 }
@@ -219,6 +290,29 @@ mod tests {
         assert!((q.offset_m - 4.0).abs() < 1e-12);
         // Eastward second leg: north is left.
         assert!((q.left_m - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bounded_projection_agrees_with_the_whole_line_within_its_bound() {
+        let p = l_shape();
+        let mut inside = 0;
+        for ix in -20..=80 {
+            for iy in -20..=130 {
+                let (x, y) = (ix as f64, iy as f64);
+                let all = p.project(x, y);
+                match p.project_near(x, y, 6.0) {
+                    Some(q) => {
+                        inside += 1;
+                        assert!(all.offset_m <= 6.0);
+                        assert!((q.distance_m - all.distance_m).abs() < 1e-9, "{x} {y}");
+                        assert!((q.left_m - all.left_m).abs() < 1e-9, "{x} {y}");
+                    }
+                    None => assert!(all.offset_m > 6.0, "{x} {y}: {all:?}"),
+                }
+            }
+        }
+        assert!(inside > 500, "{inside}");
+        assert_eq!(p.project_near(f64::NAN, 0.0, 6.0), None);
     }
 
     #[test]
