@@ -14,12 +14,23 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("geodesy", &[]),
     ("air", &[]),
     ("test_support", &[]),
-    ("sim_adapter", &["controller"]),
+    ("sim_adapter", &[]),
+    ("corridor", &["sim_adapter", "controller", "geodesy"]),
+    // SUMO's own TCP (std::net) is its I/O; no async runtime.
+    ("sumo", &["sim_adapter", "controller", "geodesy"]),
     ("recordings", &["j2735"]),
     ("transport", &["j2735", "recordings"]),
     (
         "bridge",
-        &["j2735", "sim_adapter", "recordings", "transport", "geodesy"],
+        &[
+            "j2735",
+            "sim_adapter",
+            "corridor",
+            "sumo",
+            "recordings",
+            "transport",
+            "geodesy",
+        ],
     ),
     (
         "vehicle",
@@ -34,6 +45,7 @@ const THINKING: &[&str] = &[
     "geodesy",
     "air",
     "sim_adapter",
+    "corridor",
     "recordings",
 ];
 
@@ -56,7 +68,8 @@ const CLOCK_FREE: &[(&str, &[&str])] = &[
     ("geodesy/src", &[]),
     ("air/src", &[]),
     ("recordings/src", &[]),
-    ("sim-adapter/src", &["sumo"]),
+    ("sim-adapter/src", &[]),
+    ("corridor/src", &[]),
     ("vehicle/src", &["shell"]),
 ];
 
