@@ -10,12 +10,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 use vehicle::can::candump::log_line;
-use vehicle::can::HeadUnitCan;
 use vehicle::config::Config;
-use vehicle::gps::nmea_in::NmeaDecoder;
-use vehicle::head_unit::{HeadUnit, Recommendation};
+use vehicle::head_unit::Recommendation;
 use vehicle::plant::Plant;
-use vehicle::safety::{SafeCommand, SafetyLayer};
+use vehicle::safety::SafeCommand;
+use vehicle::{CarComputer, CarSetup, CarTime};
 
 const MCITY: &str = include_str!("../vehicle/examples/mcity.toml");
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -144,42 +143,45 @@ fn close(a: f64, b: f64, tol: f64, what: &str, k: usize) {
 fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
     let config = Config::parse(MCITY).unwrap();
     let route = config.route().unwrap();
-    let mut head_unit = HeadUnit::new(route.clone(), config.control);
-    let mut safety = SafetyLayer::new(config.safety);
-    safety.seed_speed(15.0);
-    let mut can = HeadUnitCan::new().unwrap();
+    // The car computer `vrbridge vehicle` runs, on a virtual clock.
+    let mut car = CarComputer::new(CarSetup {
+        route: route.clone(),
+        control: config.control,
+        safety: config.safety,
+        can_rate_hz: config.io.can_rate_hz,
+        bsm_rate_hz: config.io.bsm_rate_hz,
+        gps_sets_clock: false,
+        send_vr_tag: true,
+    })
+    .unwrap();
+    car.seed_speed(15.0);
     let mut plant = Plant::new(config.plant, 150.0, 15.0);
-    let mut nmea = NmeaDecoder::new();
     let leader_merge_ms = T0_MS + 9_000;
 
     let mut log = String::new();
     let mut commanded: Vec<(SafeCommand, Recommendation, i64)> = Vec::new();
     for k in 0..1500i64 {
         let now = T0_MS + k * CYCLE_MS;
+        let at = CarTime::virtual_ms(now);
         // GPS drops out for a second in the middle, to log SAFE frames too.
         let gps_up = !(900..950).contains(&k);
         if k % 5 == 0 {
             if gps_up {
-                for fix in nmea.push(plant.nmea(&route, now).concat().as_bytes()) {
-                    safety.note_gps(now);
-                    head_unit.on_gps(&fix, now);
-                }
+                car.on_nmea(plant.nmea(&route, now).concat().as_bytes(), at);
             }
             for bsm in std::iter::once(background_bsm(now)).chain(leader_bsm(now, leader_merge_ms))
             {
-                let decoded = Bsm::decode(&bsm.encode().unwrap()).unwrap();
-                safety.note_bsm(now);
-                let _ = head_unit.on_bsm(&decoded, now);
+                car.on_frame(&bsm.encode().unwrap(), at);
             }
         }
-        let rec = head_unit.step(now);
-        let cmd = safety.apply(&rec.request(), now);
-        for frame in [can.speed_command(&cmd), can.status(&rec, &cmd, now)] {
+        let cycle = car.cycle(at);
+        let (rec, cmd) = (cycle.recommendation, cycle.command);
+        for frame in cycle.frames {
             log.push_str(&log_line(&frame, "can0", now * 1000));
             log.push('\n');
         }
         commanded.push((cmd, rec, now));
-        plant.step(cmd.speed_mps, CYCLE_MS as f64 / 1000.0);
+        plant.step(cmd.speed_mps(), CYCLE_MS as f64 / 1000.0);
     }
     let dir = work_dir("candump");
     let path = dir.join("head-unit.log");
@@ -204,25 +206,31 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
         assert_eq!(status["checksum_ok"], true, "frame {k}");
         let s = &speed["signals"];
         let f = |v: &serde_json::Value, name: &str| v[name].as_f64().unwrap();
-        close(f(s, "SpeedCmd"), cmd.speed_mps, 0.005 + 1e-9, "SpeedCmd", k);
+        close(
+            f(s, "SpeedCmd"),
+            cmd.speed_mps(),
+            0.005 + 1e-9,
+            "SpeedCmd",
+            k,
+        );
         close(
             f(s, "AccelCmd"),
-            cmd.accel_mps2.clamp(-10.0, 10.0),
+            cmd.accel_mps2().clamp(-10.0, 10.0),
             0.005 + 1e-9,
             "AccelCmd",
             k,
         );
-        close(f(s, "Mode"), f64::from(cmd.mode.code()), 0.0, "Mode", k);
+        close(f(s, "Mode"), f64::from(cmd.mode().code()), 0.0, "Mode", k);
         close(
             f(s, "AccelMax"),
-            cmd.accel_max_mps2,
+            cmd.accel_max_mps2(),
             0.025 + 1e-9,
             "AccelMax",
             k,
         );
         close(
             f(s, "DecelMax"),
-            cmd.decel_max_mps2,
+            cmd.decel_max_mps2(),
             0.025 + 1e-9,
             "DecelMax",
             k,
@@ -251,14 +259,14 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
         );
         close(
             f(t, "GpsFresh"),
-            f64::from(u8::from(!cmd.reasons.gps_stale)),
+            f64::from(u8::from(!cmd.reasons().gps_stale)),
             0.0,
             "GpsFresh",
             k,
         );
         close(
             f(t, "BsmFresh"),
-            f64::from(u8::from(!cmd.reasons.bsm_stale)),
+            f64::from(u8::from(!cmd.reasons().bsm_stale)),
             0.0,
             "BsmFresh",
             k,
@@ -279,7 +287,7 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
         );
         close(
             f(t, "Following"),
-            f64::from(u8::from(cmd.following)),
+            f64::from(u8::from(cmd.following())),
             0.0,
             "Following",
             k,
@@ -294,7 +302,7 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
             k,
         );
         saw.0 |= rec.leader.is_some();
-        saw.1 |= cmd.mode == vehicle::safety::Mode::Safe;
+        saw.1 |= cmd.mode() == vehicle::safety::Mode::Safe;
         saw.2 |= rec.control_zone.is_none();
     }
     assert!(

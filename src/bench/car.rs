@@ -1,18 +1,17 @@
 //! The car model playing the real car, one simulator step at a time: BSMs
-//! in, GPS from the plant's own NMEA, the head unit (or a human driver)
-//! commanding the plant, its own BSM out. Pure: time is an argument and
+//! in, GPS from the plant's own NMEA, the car computer (or a human driver)
+//! commanding the plant, its own BSM out. The car computer is the one
+//! `vrbridge vehicle` runs ([`CarComputer`]): the same intake, age gate,
+//! head unit, safety layer and CAN packing. Pure: time is an argument and
 //! frames are bytes in and out.
 
 use super::human_car::HumanCar;
-use j2735::{Bsm, VrTag};
-use vehicle::bsm_age::{AgeGate, AgeStats};
-use vehicle::gps::nmea_in::NmeaDecoder;
-use vehicle::gps::GpsLatest;
-use vehicle::head_unit::{ControlParams, HeadUnit};
-use vehicle::own_bsm::{own_bsm, OwnState};
+use vehicle::bsm_age::AgeStats;
+use vehicle::head_unit::ControlParams;
 use vehicle::plant::{Plant, PlantConfig};
 use vehicle::route::Route;
-use vehicle::safety::{SafetyConfig, SafetyLayer};
+use vehicle::safety::SafetyConfig;
+use vehicle::{CarComputer, CarTime, FrameIntake};
 
 /// Who drives the car.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -61,6 +60,9 @@ pub struct CarCounters {
     pub following_cycles: u64,
     /// Own BSMs built.
     pub own_bsms: u64,
+    /// CAN frames the car computer packed (speed command and status, each
+    /// VD cycle; a human drives without them).
+    pub can_frames: u64,
 }
 
 /// One integration step of the plant, for the trip meter and the plots.
@@ -101,49 +103,51 @@ pub struct CarSetup {
     pub start_speed_mps: f64,
 }
 
-/// The car: head unit, safety layer, plant.
+/// The car: the car computer and the plant it commands.
 #[derive(Debug)]
 pub struct Car {
     setup: CarSetup,
-    head_unit: HeadUnit,
-    safety: SafetyLayer,
+    computer: CarComputer,
     plant: Plant,
-    nmea: NmeaDecoder,
-    /// Last position and course the receiver reported (sentences carry
-    /// different fields: VTG has no position, GGA no course).
-    gps_latest: GpsLatest,
-    msg_count: u8,
     counters: CarCounters,
-    /// Every BSM's age on the virtual clock, as the head unit's intake
-    /// measures it.
-    ages: AgeGate,
+}
+
+/// The bench's clock: the virtual time, `mono` and system alike.
+fn at(unix_ms: i64) -> CarTime {
+    CarTime::virtual_ms(unix_ms)
 }
 
 impl Car {
     /// A car at its start, not yet heard from.
-    pub fn new(setup: CarSetup) -> Car {
-        let head_unit = HeadUnit::new(setup.route.clone(), setup.control);
-        let mut safety = SafetyLayer::new(setup.safety);
+    pub fn new(setup: CarSetup) -> anyhow::Result<Car> {
+        let mut computer = CarComputer::new(vehicle::CarSetup {
+            route: setup.route.clone(),
+            control: setup.control,
+            safety: setup.safety,
+            // The bench paces the cycles and own BSMs itself.
+            can_rate_hz: 50.0,
+            bsm_rate_hz: 10.0,
+            // The plant's NMEA names the virtual time: the clocks are one.
+            gps_sets_clock: false,
+            // The human baseline sends no coordination data (an untagged
+            // BSM, like any connected car).
+            send_vr_tag: setup.driver == CarDriver::Optimal,
+        })
+        .map_err(|e| anyhow::anyhow!("the head unit's DBC: {e}"))?;
         // It starts moving: the safety layer ramps from the real speed.
-        safety.seed_speed(setup.start_speed_mps);
+        computer.seed_speed(setup.start_speed_mps);
         let plant = Plant::new(setup.plant, setup.start_m, setup.start_speed_mps);
-        let ages = AgeGate::new(setup.safety.age_limits());
-        Car {
-            ages,
+        Ok(Car {
             setup,
-            head_unit,
-            safety,
+            computer,
             plant,
-            nmea: NmeaDecoder::new(),
-            gps_latest: GpsLatest::default(),
-            msg_count: 0,
             counters: CarCounters::default(),
-        }
+        })
     }
 
     /// Its TemporaryID.
     pub fn temporary_id(&self) -> [u8; 4] {
-        self.setup.control.temporary_id
+        self.computer.temporary_id()
     }
 
     /// Distance along the route, metres.
@@ -158,12 +162,17 @@ impl Car {
 
     /// Counters so far.
     pub fn counters(&self) -> CarCounters {
-        let ages = self.ages.counters();
+        let s = self.computer.stats();
         CarCounters {
-            bsm_stale: ages.bsm_stale,
-            bsm_future: ages.bsm_future,
-            bsm_untimed: ages.bsm_untimed,
-            bsm_age: self.ages.stats(),
+            frames_in: s.frames_in,
+            undecodable: s.undecodable,
+            bsm_stale: s.bsm_stale,
+            bsm_future: s.bsm_future,
+            bsm_untimed: s.bsm_untimed,
+            bsm_age: s.bsm_age,
+            gps_fixes: s.gps_fixes,
+            own_bsms: s.own_bsms,
+            can_frames: s.can_frames,
             ..self.counters
         }
     }
@@ -175,20 +184,13 @@ impl Car {
 
     /// Takes in one received frame (a virtual vehicle's BSM) at `now_ms`.
     pub fn on_frame(&mut self, frame: &[u8], now_ms: i64) {
-        self.counters.frames_in += 1;
-        let Ok(bsm) = Bsm::decode(frame) else {
-            self.counters.undecodable += 1;
-            return;
-        };
         // The head unit's intake: too old, from the future or untimed is
-        // dropped before the traffic view and the watchdog.
-        if !self.ages.check(bsm.sec_mark_ms, now_ms).is_fresh() {
-            return;
-        }
-        self.safety.note_bsm(now_ms);
-        let _ = self.head_unit.on_bsm(&bsm, now_ms);
-        if self.setup.driver == CarDriver::Baseline {
-            self.setup.human.on_bsm(&bsm, now_ms);
+        // dropped before the traffic view and the watchdog, and before
+        // the human sees it.
+        if let FrameIntake::Filed(bsm) = self.computer.on_frame(frame, at(now_ms)) {
+            if self.setup.driver == CarDriver::Baseline {
+                self.setup.human.on_bsm(&bsm, now_ms);
+            }
         }
     }
 
@@ -200,14 +202,7 @@ impl Car {
             bytes.extend_from_slice(sentence.as_bytes());
             bytes.extend_from_slice(b"\r\n");
         }
-        for fix in self.nmea.push(&bytes) {
-            if fix.is_useful() {
-                self.counters.gps_fixes += 1;
-                self.safety.note_gps(unix_ms);
-                self.head_unit.on_gps(&fix, unix_ms);
-                self.gps_latest.on_fix(&fix, unix_ms);
-            }
-        }
+        self.computer.on_nmea(&bytes, at(unix_ms));
     }
 
     /// Drives from `start_ms` for `cycles` control cycles of `cycle_ms`;
@@ -231,22 +226,29 @@ impl Car {
             let limit_mps = self.setup.route.speed_limit_mps(before.distance_m);
             // The head unit's view of the lane (from the BSMs) serves both
             // drivers: the safety layer's guard and the human's leader.
-            let rec = self.head_unit.step(now_ms);
+            let (rec, command) = match self.setup.driver {
+                // The car computer's whole cycle, CAN frames packed.
+                CarDriver::Optimal => {
+                    let cycle = self.computer.cycle(at(now_ms));
+                    (cycle.recommendation, Some(cycle.command))
+                }
+                // A human drives: the head unit only watches.
+                CarDriver::Baseline => (self.computer.watch(at(now_ms)), None),
+            };
             if rec.ahead.is_some_and(|a| a.gap_m < 0.0) {
                 self.counters.overlap_cycles += 1;
             }
-            let command_mps = match self.setup.driver {
-                CarDriver::Optimal => {
-                    let cmd = self.safety.apply(&rec.request(), now_ms);
-                    if cmd.reasons.any() {
+            let command_mps = match command {
+                Some(cmd) => {
+                    if cmd.reasons().any() {
                         self.counters.safe_cycles += 1;
                     }
-                    if cmd.following {
+                    if cmd.following() {
                         self.counters.following_cycles += 1;
                     }
-                    cmd.speed_mps
+                    cmd.speed_mps()
                 }
-                CarDriver::Baseline => {
+                None => {
                     // The human decides once per simulator step, as the
                     // simulator's own drivers do, from the car's true state.
                     if k == 0 {
@@ -254,7 +256,7 @@ impl Car {
                             before.distance_m,
                             before.speed_mps,
                             rec.ahead.as_ref(),
-                            self.head_unit.lane(),
+                            self.computer.lane(),
                             now_ms,
                             dt_s * f64::from(cycles),
                         );
@@ -295,22 +297,7 @@ impl Car {
     /// The car's own BSM at `now_ms`, encoded. The human baseline sends no
     /// coordination data (an untagged BSM, like any connected car).
     pub fn own_frame(&mut self, now_ms: i64) -> Option<Vec<u8>> {
-        let tag = match self.setup.driver {
-            CarDriver::Optimal => self.head_unit.own_tag(now_ms),
-            CarDriver::Baseline => VrTag::default(),
-        };
-        let bsm = own_bsm(&OwnState {
-            msg_count: self.msg_count,
-            temporary_id: self.temporary_id(),
-            now_ms,
-            position_deg: self.gps_latest.position_deg(),
-            speed_mps: self.head_unit.speed_mps(),
-            heading_deg: self.gps_latest.course_deg(now_ms),
-            tag,
-        });
-        self.msg_count = (self.msg_count + 1) % 128;
-        self.counters.own_bsms += 1;
-        bsm.encode().ok()
+        self.computer.own_bsm(at(now_ms))
     }
 }
 
@@ -318,6 +305,7 @@ impl Car {
 mod tests {
     use super::*;
     use crate::bench::route::car_route;
+    use j2735::Bsm;
     use sim_adapter::Scenario;
     use vehicle::geodesy::GeoOrigin;
 
@@ -344,6 +332,7 @@ mod tests {
             start_m: 0.0,
             start_speed_mps: 10.0,
         })
+        .unwrap()
     }
 
     #[test]

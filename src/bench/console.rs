@@ -122,7 +122,7 @@ fn print_load_udp(r: &LoadReport) {
             .receive_buffer_bytes
             .map_or_else(|| "default".to_string(), |b| format!("{b} B"));
         println!(
-            "drops: {} sends failed, {} at the receiving socket (kernel, buffer {}), receiver: {} stranger, {} oversize, {} undecodable; {} not a BSM, {} unmatched (> 400 ms late)",
+            "drops: {} sends failed, {} at the receiving socket (kernel, buffer {}), receiver: {} stranger, {} oversize, {} undecodable; {} not a BSM, {} dropped by the BSM age check, {} unmatched (> 400 ms late)",
             u.send_errors,
             kernel,
             buffer,
@@ -130,6 +130,7 @@ fn print_load_udp(r: &LoadReport) {
             u.rx_dropped_oversize,
             u.rx_dropped_undecodable,
             u.bsm_undecodable,
+            u.bsm_age_dropped,
             u.unmatched
         );
     }

@@ -6,13 +6,14 @@
 //! its own slice of the step. Each frame goes out bare, one datagram per
 //! frame, through [`transport::UdpTx`] as the bridge sends to an OBU.
 //!
-//! The receiving side is a head unit as `vrbridge vehicle` runs it: a
-//! [`transport::UdpRx`] on 127.0.0.1, every frame through
-//! [`j2735::Bsm::decode`] and [`HeadUnit::on_bsm`]; and when the last BSM
-//! of a slice has arrived, one control cycle — [`HeadUnit::step`],
-//! [`SafetyLayer::apply`], the DBC packing of the speed command and status
-//! frames ([`HeadUnitCan`]) and their candump log lines written to
-//! `load-can.log` in `--out` through the vehicle's own [`CanSink`].
+//! The receiving side is the car computer `vrbridge vehicle` runs
+//! ([`CarComputer`]): a [`transport::UdpRx`] on 127.0.0.1, every frame
+//! through [`CarComputer::on_frame`] (decode, the BSM age check against
+//! the car's clock, the head unit's intake); and when the last BSM of a
+//! slice has arrived, one control cycle ([`CarComputer::cycle`]: head
+//! unit, safety layer, the DBC packing of the speed command and status
+//! frames) and their candump log lines written to `load-can.log` in
+//! `--out` through the vehicle's own [`CanSink`].
 //!
 //! What `sim_to_can_ms` is, and is not:
 //! - It runs from the instant a slice's BSMs start being built (`bsm_of` +
@@ -25,7 +26,7 @@
 //!   loop. A slice that lost a frame never completes and is counted in
 //!   `slices_incomplete`, not measured.
 //! - The synthetic vehicles carry no VR tag and are not on the route, so
-//!   `on_bsm` decodes and counts them but the controller plans against no
+//!   the intake decodes, age-checks and counts them but the controller plans against no
 //!   leader; the car stands at its start on the Mcity corridor route with a
 //!   GPS fix fed each cycle (so the safety layer is not in GPS-stale safe
 //!   mode). The cycle is the real code path, not the planner's worst case.
@@ -47,13 +48,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use transport::{Framing, Inbound, LogLimiter, UdpRx, UdpTx};
-use vehicle::can::HeadUnitCan;
 use vehicle::geodesy::GeoOrigin;
 use vehicle::gps::GpsFix;
-use vehicle::head_unit::HeadUnit;
-use vehicle::safety::SafetyLayer;
 use vehicle::shell::can_sink::CanSink;
 use vehicle::shell::endpoints::CanEndpoint;
+use vehicle::{CarComputer, CarTime, FrameIntake};
 
 /// Steps whose send instants are kept: a frame arriving more than this many
 /// steps (400 ms) after it was sent finds its slot reused and is counted as
@@ -93,6 +92,10 @@ pub struct UdpDetails {
     pub receive_buffer_bytes: Option<u64>,
     /// Frames that did not decode as a BSM.
     pub bsm_undecodable: u64,
+    /// BSMs the car computer's age check dropped (stale, from the future
+    /// or untimed against the receiver's clock): still matched for the
+    /// send → receive latency, but not acted on.
+    pub bsm_age_dropped: u64,
     /// Frames whose send instant was gone (more than 400 ms late, or not
     /// one of ours): received, but neither in the latency nor in a slice.
     pub unmatched: u64,
@@ -170,12 +173,12 @@ fn slice_len(vehicles: usize, j: usize) -> u32 {
     }
 }
 
-/// The car side: the head unit, its safety layer and CAN output.
+/// The car side: the car computer and its CAN output.
 struct CarPath {
-    head_unit: HeadUnit,
-    safety: SafetyLayer,
-    can: HeadUnitCan,
+    car: CarComputer,
     sink: CanSink,
+    /// Monotonic origin of the car computer's time.
+    started: Instant,
     /// The car standing at its start: fed every cycle so the GPS is fresh.
     fix: GpsFix,
     last_flush: Instant,
@@ -204,14 +207,23 @@ impl CarPath {
             course_deg: Some(heading),
             ..GpsFix::default()
         };
-        let can = HeadUnitCan::new().context("the head unit's DBC")?;
+        let car = CarComputer::new(vehicle::CarSetup {
+            route,
+            control: config.control,
+            safety: config.safety,
+            // Cycles run once per completed slice (`cycle`), not on a timer.
+            can_rate_hz: 50.0,
+            bsm_rate_hz: 10.0,
+            gps_sets_clock: false,
+            send_vr_tag: true,
+        })
+        .context("the head unit's DBC")?;
         let sink = CanSink::open(&CanEndpoint::Candump(can_log.to_path_buf()), CAN_INTERFACE)
             .with_context(|| format!("opening {}", can_log.display()))?;
         Ok(CarPath {
-            head_unit: HeadUnit::new(route, config.control),
-            safety: SafetyLayer::new(config.safety),
-            can,
+            car,
             sink,
+            started: Instant::now(),
             fix,
             last_flush: Instant::now(),
             cycles: 0,
@@ -221,36 +233,33 @@ impl CarPath {
         })
     }
 
-    /// One BSM received at `now_ms`, decoded; `None` when it did not decode.
-    fn on_frame(&mut self, frame: &[u8], now_ms: i64) -> Option<j2735::Bsm> {
-        let bsm = j2735::Bsm::decode(frame).ok()?;
-        // As `vrbridge vehicle`: any valid BSM proves the link alive.
-        self.safety.note_bsm(now_ms);
-        let _ = self.head_unit.on_bsm(&bsm, now_ms);
-        Some(bsm)
+    /// The car computer's time now.
+    fn now(&self) -> CarTime {
+        CarTime {
+            mono_us: self.started.elapsed().as_micros() as i64,
+            system_unix_us: crate::wall_clock::unix_us(),
+        }
+    }
+
+    /// One frame received at `now`, through the car computer's intake.
+    fn on_frame(&mut self, frame: &[u8], now: CarTime) -> FrameIntake {
+        self.car.on_frame(frame, now)
     }
 
     /// One control cycle as `vrbridge vehicle` runs it, CAN frames written.
     fn cycle(&mut self) {
-        let now_us = crate::wall_clock::unix_us();
-        let now_ms = now_us / 1000;
-        self.safety.note_gps(now_ms);
-        self.head_unit.on_gps(
+        let now = self.now();
+        let now_ms = now.system_ms();
+        self.car.on_gps_fix(
             &GpsFix {
                 unix_ms: Some(now_ms),
                 ..self.fix
             },
-            now_ms,
+            now,
         );
-        let rec = self.head_unit.step(now_ms);
-        // The request exactly as the vehicle's own loop builds it.
-        let cmd = self.safety.apply(&rec.request(), now_ms);
-        let frames = [
-            self.can.speed_command(&cmd),
-            self.can.status(&rec, &cmd, now_ms),
-        ];
-        for f in &frames {
-            match self.sink.send(f, now_us) {
+        let cycle = self.car.cycle(now);
+        for f in &cycle.frames {
+            match self.sink.send(f, now.system_unix_us) {
                 Ok(()) => self.can_frames += 1,
                 Err(error) => {
                     self.can_errors += 1;
@@ -313,10 +322,14 @@ async fn receive(
             // Counted by the receiver itself.
             continue;
         };
-        let now_ms = crate::wall_clock::unix_ms();
+        let now = car.now();
         for frame in frames {
             out.frames += 1;
-            let Some(bsm) = car.on_frame(&frame, now_ms) else {
+            let intake = car.on_frame(&frame, now);
+            if matches!(intake, FrameIntake::Dropped { .. }) {
+                out.details.bsm_age_dropped += 1;
+            }
+            let Some(bsm) = intake.bsm() else {
                 out.details.bsm_undecodable += 1;
                 continue;
             };

@@ -180,7 +180,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         human: HumanCar::new(scenario, route, c.seed.unwrap_or(scenario.seed))?,
         start_m: c.car.start_m,
         start_speed_mps: c.car.start_speed_mps,
-    });
+    })?;
 
     let prefix = &c.mqtt_prefix;
     let tag = input.driver_tag();

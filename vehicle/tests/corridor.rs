@@ -50,7 +50,7 @@ fn write_speed_plot(
             (s.now_ms - T0_MS) as f64 / 1000.0,
             s.distance_m,
             s.rec.limit_mps,
-            s.cmd.speed_mps,
+            s.cmd.speed_mps(),
             s.speed_mps,
             s.rec.control_zone.unwrap_or(0),
             s.rec.guidance
@@ -80,7 +80,7 @@ fn write_speed_plot(
     type Series = (&'static str, fn(&Sample) -> f64);
     let series: [Series; 3] = [
         ("#999", |s| s.rec.limit_mps),
-        ("#06c", |s| s.cmd.speed_mps),
+        ("#06c", |s| s.cmd.speed_mps()),
         ("#c30", |s| s.speed_mps),
     ];
     for (colour, f) in series {
@@ -204,10 +204,15 @@ fn keeps_the_leaders_spacing_and_the_bounds_through_the_corridor() {
     let mut max_over_limit: f64 = 0.0;
     for w in samples.windows(2) {
         let (a, b) = (&w[0], &w[1]);
-        assert_eq!(b.cmd.mode, Mode::Active, "no watchdog trip at {}", b.now_ms);
-        assert!(b.cmd.speed_mps >= 0.0 && b.cmd.speed_mps <= b.rec.limit_mps + 1e-9);
+        assert_eq!(
+            b.cmd.mode(),
+            Mode::Active,
+            "no watchdog trip at {}",
+            b.now_ms
+        );
+        assert!(b.cmd.speed_mps() >= 0.0 && b.cmd.speed_mps() <= b.rec.limit_mps + 1e-9);
         let limit_dropped = b.rec.limit_mps < a.rec.limit_mps;
-        let accel = (b.cmd.speed_mps - a.cmd.speed_mps) / dt;
+        let accel = (b.cmd.speed_mps() - a.cmd.speed_mps()) / dt;
         assert!(
             accel <= s.accel_max_mps2 + 1e-9,
             "accel {accel} at {}",
@@ -219,7 +224,7 @@ fn keeps_the_leaders_spacing_and_the_bounds_through_the_corridor() {
                 "decel {accel} at {}",
                 b.now_ms
             );
-            assert!((b.cmd.accel_mps2 - a.cmd.accel_mps2).abs() <= s.jerk_max_mps3 * dt + 1e-9);
+            assert!((b.cmd.accel_mps2() - a.cmd.accel_mps2()).abs() <= s.jerk_max_mps3 * dt + 1e-9);
         }
         let true_limit = route.speed_limit_mps(b.distance_m);
         max_over_limit = max_over_limit.max(b.speed_mps - true_limit);

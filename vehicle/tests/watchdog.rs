@@ -20,7 +20,12 @@ fn assert_safe_exactly_when_stale(samples: &[Sample], last_input_ms: impl Fn(i64
         } else {
             Mode::Active
         };
-        assert_eq!(s.cmd.mode, expected, "at {} (input age {age} ms)", s.now_ms);
+        assert_eq!(
+            s.cmd.mode(),
+            expected,
+            "at {} (input age {age} ms)",
+            s.now_ms
+        );
     }
 }
 
@@ -38,7 +43,7 @@ fn last_input_before(now_ms: i64, period_ms: i64) -> i64 {
 fn warmed_up() -> Bench {
     let mut b = Bench::new(mcity(), 50.0, 15.0);
     let warm = b.run_for(5_000);
-    assert!(warm[10..].iter().all(|s| s.cmd.mode == Mode::Active));
+    assert!(warm[10..].iter().all(|s| s.cmd.mode() == Mode::Active));
     b
 }
 
@@ -49,22 +54,25 @@ fn gps_stopping_trips_safe_mode_within_one_cycle_and_fresh_gps_recovers() {
     b.gps_on = false;
     let outage = b.run_for(2_000);
     assert_safe_exactly_when_stale(&outage, |_| last_fix_ms);
-    let first_safe = outage.iter().find(|s| s.cmd.mode == Mode::Safe).unwrap();
+    let first_safe = outage.iter().find(|s| s.cmd.mode() == Mode::Safe).unwrap();
     assert!(first_safe.now_ms - last_fix_ms <= STALE_MS + CYCLE_MS);
-    assert!(first_safe.cmd.reasons.gps_stale && !first_safe.cmd.reasons.bsm_stale);
+    assert!(first_safe.cmd.reasons().gps_stale && !first_safe.cmd.reasons().bsm_stale);
     // The safe stop slows the command at no more than the safe deceleration.
-    let safe: Vec<&Sample> = outage.iter().filter(|s| s.cmd.mode == Mode::Safe).collect();
+    let safe: Vec<&Sample> = outage
+        .iter()
+        .filter(|s| s.cmd.mode() == Mode::Safe)
+        .collect();
     for w in safe.windows(2) {
-        let decel = (w[0].cmd.speed_mps - w[1].cmd.speed_mps) / (CYCLE_MS as f64 / 1000.0);
+        let decel = (w[0].cmd.speed_mps() - w[1].cmd.speed_mps()) / (CYCLE_MS as f64 / 1000.0);
         assert!(decel <= b.config.safety.safe_decel_mps2 + 1e-9, "{decel}");
     }
-    assert!(safe.last().unwrap().cmd.speed_mps < first_safe.cmd.speed_mps);
+    assert!(safe.last().unwrap().cmd.speed_mps() < first_safe.cmd.speed_mps());
     // Recovery only with a fresh fix: the first cycle after one is active.
     b.gps_on = true;
     let back = b.run_for(1_000);
     let first_active = back
         .iter()
-        .position(|s| s.cmd.mode == Mode::Active)
+        .position(|s| s.cmd.mode() == Mode::Active)
         .unwrap();
     assert_eq!(
         (back[first_active].now_ms - common::T0_MS) % common::GPS_PERIOD_MS,
@@ -72,10 +80,10 @@ fn gps_stopping_trips_safe_mode_within_one_cycle_and_fresh_gps_recovers() {
     );
     assert!(back[..first_active]
         .iter()
-        .all(|s| s.cmd.mode == Mode::Safe));
+        .all(|s| s.cmd.mode() == Mode::Safe));
     assert!(back[first_active..]
         .iter()
-        .all(|s| s.cmd.mode == Mode::Active));
+        .all(|s| s.cmd.mode() == Mode::Active));
 }
 
 #[test]
@@ -85,13 +93,13 @@ fn bsm_link_stopping_trips_safe_mode_within_one_cycle() {
     b.bsm_on = false;
     let outage = b.run_for(1_000);
     assert_safe_exactly_when_stale(&outage, |_| last_bsm_ms);
-    let first_safe = outage.iter().find(|s| s.cmd.mode == Mode::Safe).unwrap();
-    assert!(first_safe.cmd.reasons.bsm_stale && !first_safe.cmd.reasons.gps_stale);
+    let first_safe = outage.iter().find(|s| s.cmd.mode() == Mode::Safe).unwrap();
+    assert!(first_safe.cmd.reasons().bsm_stale && !first_safe.cmd.reasons().gps_stale);
     b.bsm_on = true;
     let back = b.run_for(500);
     let first_active = back
         .iter()
-        .position(|s| s.cmd.mode == Mode::Active)
+        .position(|s| s.cmd.mode() == Mode::Active)
         .unwrap();
     assert_eq!(
         (back[first_active].now_ms - common::T0_MS) % common::BSM_PERIOD_MS,
@@ -105,7 +113,10 @@ fn garbage_bsms_do_not_keep_the_link_alive() {
     let last_bsm_ms = last_input_before(b.now_ms, common::BSM_PERIOD_MS);
     b.garbage_only = true;
     let outage = b.run_for(1_000);
-    assert!(b.bsm_rejected > 0, "the garbage was looked at and refused");
+    assert!(
+        b.bsm_rejected() > 0,
+        "the garbage was looked at and refused"
+    );
     assert_safe_exactly_when_stale(&outage, |_| last_bsm_ms);
 }
 
@@ -122,13 +133,11 @@ fn garbage_nmea_does_not_keep_gps_alive() {
             1 => b"97000,N,08341.89800,W,1,08,0.9,270.0,M,-34.0,M,,*5C\r\n",
             _ => b"\x00\xff\x13\x37\r\n",
         };
-        for fix in b.nmea.push(junk) {
-            b.head_unit.on_gps(&fix, b.now_ms);
-            b.safety.note_gps(b.now_ms);
-        }
+        let now = b.now();
+        b.car.on_nmea(junk, now);
         samples.push(b.cycle());
     }
-    let c = b.nmea.counters();
+    let c = b.car.stats().nmea;
     assert!(c.bad_checksum >= 33 && c.skipped >= 33, "{c:?}");
     assert_safe_exactly_when_stale(&samples, |_| last_fix_ms);
 }
@@ -140,7 +149,7 @@ fn alive_counter_and_checksum_hold_across_mode_changes() {
     let mut samples = b.run_for(1_000);
     b.gps_on = true;
     samples.extend(b.run_for(1_000));
-    assert!(samples.iter().any(|s| s.cmd.mode == Mode::Safe));
+    assert!(samples.iter().any(|s| s.cmd.mode() == Mode::Safe));
     for w in samples.windows(2) {
         for k in 0..2 {
             let (a, c) = (&w[0].frames[k], &w[1].frames[k]);

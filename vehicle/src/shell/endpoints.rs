@@ -2,7 +2,7 @@
 //! `gpsd://`, `nmea-file:`, `socketcan:`, `candump:`. Parsing only.
 
 use ipnet::IpNet;
-use std::net::{IpAddr, SocketAddr};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use transport::MqttUrl;
 
@@ -163,14 +163,12 @@ pub fn parse_can(text: &str) -> Result<CanEndpoint, EndpointError> {
 /// network (`192.168.1.0/24`).
 pub fn parse_allow_entry(text: &str) -> Result<IpNet, EndpointError> {
     let text = text.trim();
-    text.parse::<IpNet>()
-        .or_else(|_| text.parse::<IpAddr>().map(IpNet::from))
-        .map_err(|_| EndpointError {
-            what: "--bsm-in-allow",
-            given: text.to_string(),
-            expected: "IP addresses or networks (ADDR or ADDR/PREFIX), comma-separated",
-            reason: None,
-        })
+    car::config::parse_allow_entry(text).map_err(|_| EndpointError {
+        what: "--bsm-in-allow",
+        given: text.to_string(),
+        expected: "IP addresses or networks (ADDR or ADDR/PREFIX), comma-separated",
+        reason: None,
+    })
 }
 
 /// Parses `--bsm-in-allow ADDR,NET/PREFIX,...`.

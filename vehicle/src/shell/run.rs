@@ -6,14 +6,12 @@ use super::bsm_io::{BsmEvent, BsmInput, BsmOutput};
 use super::can_sink::CanSink;
 use super::endpoints::{BsmEndpoint, CanEndpoint, GpsEndpoint};
 use super::gps_source::{self, GpsQueue, GpsSourceCounters, SharedGpsCounters};
-use crate::bsm_age::{AgeGate, AgeStats, AgeVerdict};
-use crate::can::HeadUnitCan;
-use crate::car_clock::{CarClock, ClockSource};
+use crate::bsm_age::{AgeStats, AgeVerdict};
+use crate::car_clock::ClockSource;
 use crate::config::Config;
-use crate::gps::GpsLatest;
-use crate::head_unit::{HeadUnit, HeadUnitCounters, Recommendation};
-use crate::own_bsm::{own_bsm, OwnState};
-use crate::safety::{SafeCommand, SafetyCounters, SafetyLayer};
+use crate::head_unit::{HeadUnitCounters, Recommendation};
+use crate::safety::{SafeCommand, SafetyCounters};
+use car::{CarComputer, CarSetup, CarTime, FrameIntake};
 use ipnet::IpNet;
 use j2735::Bsm;
 use serde::Serialize;
@@ -200,6 +198,15 @@ fn unix_us_now() -> i64 {
         .map_or(0, |d| d.as_micros() as i64)
 }
 
+/// The car computer's time now: monotonic since `started`, and the system
+/// clock.
+fn car_time(started: Instant) -> CarTime {
+    CarTime {
+        mono_us: started.elapsed().as_micros() as i64,
+        system_unix_us: unix_us_now(),
+    }
+}
+
 /// Keeps at most this many latency samples (an hour at 50 Hz is 180 000).
 const MAX_SAMPLES: usize = 1_000_000;
 
@@ -241,9 +248,20 @@ async fn run_inner(
 ) -> Result<(), RunError> {
     let config = &options.config;
     let route = config.route()?;
-    let mut head_unit = HeadUnit::new(route, config.control);
-    let mut safety = SafetyLayer::new(config.safety);
-    let mut can = HeadUnitCan::new()?;
+    let mut car = CarComputer::new(CarSetup {
+        route,
+        control: config.control,
+        safety: config.safety,
+        can_rate_hz: config.io.can_rate_hz,
+        bsm_rate_hz: config.io.bsm_rate_hz,
+        // A recording played back names its own day, not now: only a live
+        // receiver sets the car's clock.
+        gps_sets_clock: matches!(
+            options.gps,
+            Some(GpsEndpoint::Serial { .. } | GpsEndpoint::Gpsd(_))
+        ),
+        send_vr_tag: true,
+    })?;
     let id = config.control.temporary_id;
     let client_id = format!("vrbridge-vehicle-{}", hex_id(id));
     let prefix = config.io.mqtt_prefix.clone();
@@ -300,33 +318,25 @@ async fn run_inner(
             gps_counters.clone(),
         ))
     });
-    let cycle = Duration::from_secs_f64(1.0 / config.io.can_rate_hz);
-    let bsm_period = Duration::from_secs_f64(1.0 / config.io.bsm_rate_hz);
-    let mut can_tick = tokio::time::interval(cycle);
-    can_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut bsm_tick = tokio::time::interval(bsm_period);
-    bsm_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // The car computer says when its next CAN cycle and own BSM are due,
+    // on the monotonic clock counted from `started`.
+    let due_at = |due_us: Option<i64>| match due_us {
+        Some(us) => {
+            tokio::time::Instant::from_std(started + Duration::from_micros(us.max(0) as u64))
+        }
+        None => tokio::time::Instant::now(),
+    };
     let deadline = options.duration.map(|d| tokio::time::Instant::now() + d);
     let far_future = tokio::time::Instant::now() + Duration::from_secs(100 * 365 * 86_400);
     let stop = tokio::time::sleep_until(deadline.unwrap_or(far_future));
     tokio::pin!(stop);
     tokio::pin!(stop_signal);
 
-    let mut gps_latest = GpsLatest::default();
-    let mut msg_count: u8 = 0;
     let mut cycle_us: Vec<u64> = Vec::new();
     let mut intake_us: Vec<u64> = Vec::new();
     let mut flush_counter: u32 = 0;
     let mut can_log = LogLimiter::default();
     let mut age_log = LogLimiter::default();
-    let mut age_gate = AgeGate::new(config.safety.age_limits());
-    let mut car_clock = CarClock::new();
-    // A recording played back names its own day, not now: only a live
-    // receiver sets the car's clock.
-    let gps_is_live = matches!(
-        options.gps,
-        Some(GpsEndpoint::Serial { .. } | GpsEndpoint::Gpsd(_))
-    );
 
     loop {
         tokio::select! {
@@ -337,21 +347,7 @@ async fn run_inner(
             }
             fix = gps_queue.pop(), if gps_open => {
                 match fix {
-                    Some(fix) => {
-                        let now_ms = unix_us_now() / 1000;
-                        if let (true, Some(gps_ms)) = (gps_is_live, fix.unix_ms) {
-                            car_clock.on_gps_time(gps_ms, now_ms);
-                        }
-                        if fix.is_useful() {
-                            stats.gps_fixes += 1;
-                            safety.note_gps(now_ms);
-                            head_unit.on_gps(&fix, now_ms);
-                            gps_latest.on_fix(&fix, now_ms);
-                            if let Some(v) = fix.speed_mps {
-                                safety.note_measured_speed(v);
-                            }
-                        }
-                    }
+                    Some(fix) => car.on_gps_fix(&fix, car_time(started)),
                     None => {
                         tracing::warn!("the GPS source has ended; no more fixes");
                         gps_open = false;
@@ -362,22 +358,12 @@ async fn run_inner(
                 let t = Instant::now();
                 match event {
                     BsmEvent::Frames(frames) => {
-                        let now_ms = unix_us_now() / 1000;
-                        let car_utc_ms = car_clock.utc_ms(now_ms);
+                        let now = car_time(started);
                         for frame in frames {
-                            stats.bsm_frames += 1;
-                            match Bsm::decode(&frame) {
-                                Ok(bsm) => {
-                                    let verdict = age_gate.check(bsm.sec_mark_ms, car_utc_ms);
-                                    if verdict.is_fresh() {
-                                        // Any fresh BSM, tagged or not, proves the link alive.
-                                        safety.note_bsm(now_ms);
-                                        let _ = head_unit.on_bsm(&bsm, now_ms);
-                                    } else if let Some(held_back) = age_log.allow(Instant::now()) {
-                                        warn_dropped(&bsm, verdict, &config.safety, held_back);
-                                    }
+                            if let FrameIntake::Dropped { bsm, verdict } = car.on_frame(&frame, now) {
+                                if let Some(held_back) = age_log.allow(Instant::now()) {
+                                    warn_dropped(&bsm, verdict, &config.safety, held_back);
                                 }
-                                Err(_) => stats.bsm_undecodable += 1,
                             }
                         }
                         if intake_us.len() < MAX_SAMPLES {
@@ -392,16 +378,13 @@ async fn run_inner(
                     }
                 }
             }
-            _ = can_tick.tick() => {
+            _ = tokio::time::sleep_until(due_at(car.next_can_due_us())) => {
                 let t = Instant::now();
-                let now_us = unix_us_now();
-                let now_ms = now_us / 1000;
-                let rec = head_unit.step(now_ms);
-                let cmd = safety.apply(&rec.request(), now_ms);
-                let frames = [can.speed_command(&cmd), can.status(&rec, &cmd, now_ms)];
+                let now = car_time(started);
+                let Some(cycle) = car.poll_can(now) else { continue };
                 if let Some(sink) = sink.as_mut() {
-                    for f in &frames {
-                        match sink.send(f, now_us) {
+                    for f in &cycle.frames {
+                        match sink.send(f, now.system_unix_us) {
                             Ok(()) => stats.can_frames += 1,
                             Err(error) => {
                                 stats.can_errors += 1;
@@ -419,28 +402,18 @@ async fn run_inner(
                         let _ = sink.flush();
                     }
                 }
-                stats.cycles += 1;
-                stats.last_recommendation = Some(rec);
-                stats.last_command = Some(cmd);
                 if cycle_us.len() < MAX_SAMPLES {
                     cycle_us.push(t.elapsed().as_micros() as u64);
                 }
             }
-            _ = bsm_tick.tick(), if bsm_out.is_some() => {
-                let now_ms = unix_us_now() / 1000;
-                let bsm = own_bsm(&OwnState {
-                    msg_count,
-                    temporary_id: id,
-                    now_ms,
-                    position_deg: gps_latest.position_deg(),
-                    speed_mps: head_unit.speed_mps(),
-                    heading_deg: gps_latest.course_deg(now_ms),
-                    tag: head_unit.own_tag(now_ms),
-                });
-                msg_count = (msg_count + 1) % 128;
-                let sent = match (bsm.encode(), bsm_out.as_ref()) {
-                    (Ok(frame), Some(out)) => out.send(&frame).await,
-                    _ => false,
+            _ = tokio::time::sleep_until(due_at(car.next_own_bsm_due_us())), if bsm_out.is_some() => {
+                let Some(frame) = car.poll_own_bsm(car_time(started)) else {
+                    // Not due yet, or it would not encode (counted by the car).
+                    continue;
+                };
+                let sent = match bsm_out.as_ref() {
+                    Some(out) => out.send(&frame).await,
+                    None => false,
                 };
                 if sent { stats.own_bsm_sent += 1 } else { stats.own_bsm_errors += 1 }
             }
@@ -456,18 +429,27 @@ async fn run_inner(
     stats.duration_s = started.elapsed().as_secs_f64();
     stats.gps = gps_counters.lock().map(|c| *c).unwrap_or_default();
     stats.gps.dropped = gps_queue.dropped();
-    stats.head_unit = head_unit.counters();
-    stats.safety = safety.counters();
-    stats.can_clamped = can.clamped();
-    let ages = age_gate.counters();
-    stats.bsm_fresh = ages.bsm_fresh;
-    stats.bsm_stale = ages.bsm_stale;
-    stats.bsm_future = ages.bsm_future;
-    stats.bsm_untimed = ages.bsm_untimed;
-    stats.bsm_age = age_gate.stats();
-    let end_ms = unix_us_now() / 1000;
-    stats.car_clock = Some(car_clock.source(end_ms));
-    stats.gps_clock_offset_ms = car_clock.gps_offset_ms(end_ms);
+    let counted = car.stats();
+    stats.cycles = counted.cycles;
+    stats.bsm_frames = counted.frames_in;
+    stats.bsm_undecodable = counted.undecodable;
+    stats.gps_fixes = counted.gps_fixes;
+    stats.own_bsm_errors += counted.own_bsm_errors;
+    stats.head_unit = counted.head_unit;
+    stats.safety = counted.safety;
+    stats.can_clamped = counted.can_clamped;
+    stats.bsm_fresh = counted.bsm_fresh;
+    stats.bsm_stale = counted.bsm_stale;
+    stats.bsm_future = counted.bsm_future;
+    stats.bsm_untimed = counted.bsm_untimed;
+    stats.bsm_age = counted.bsm_age;
+    let end = car_time(started);
+    stats.car_clock = Some(car.clock_source(end));
+    stats.gps_clock_offset_ms = car.gps_clock_offset_ms(end);
+    if let Some(last) = car.last_cycle() {
+        stats.last_recommendation = Some(last.recommendation);
+        stats.last_command = Some(last.command);
+    }
     stats.cycle_us = LatencyUs::of(&mut cycle_us);
     stats.bsm_intake_us = LatencyUs::of(&mut intake_us);
     Ok(())

@@ -1,17 +1,18 @@
-//! A bench on a virtual clock: the head unit, its safety layer and CAN
-//! packer drive the car model, which feeds NMEA back; virtual vehicles are
-//! fed as encoded BSMs, so the whole intake path is exercised.
+//! A bench on a virtual clock: the car computer (head unit, safety layer,
+//! CAN packer, as `vrbridge vehicle` runs them) drives the car model, which
+//! feeds NMEA back; virtual vehicles are fed as encoded BSMs, so the whole
+//! intake path is exercised.
 
 #![allow(dead_code)]
 
-use j2735::{frames, sec_mark_of, Bsm, VrTag};
-use vehicle::can::{CanFrame, HeadUnitCan};
+use j2735::{sec_mark_of, Bsm, VrTag};
+use vehicle::can::CanFrame;
 use vehicle::config::Config;
-use vehicle::gps::nmea_in::NmeaDecoder;
-use vehicle::head_unit::{HeadUnit, Recommendation};
+use vehicle::head_unit::Recommendation;
 use vehicle::plant::Plant;
 use vehicle::route::Route;
-use vehicle::safety::{SafeCommand, SafetyLayer};
+use vehicle::safety::SafeCommand;
+use vehicle::{CarComputer, CarSetup, CarTime};
 
 /// 2023-12-14 15:00:00 UTC, the start of every run.
 pub const T0_MS: i64 = 1_702_566_000_000;
@@ -83,18 +84,14 @@ pub struct Sample {
 pub struct Bench {
     pub config: Config,
     pub route: Route,
-    pub head_unit: HeadUnit,
-    pub safety: SafetyLayer,
-    pub can: HeadUnitCan,
+    pub car: CarComputer,
     pub plant: Plant,
-    pub nmea: NmeaDecoder,
     pub now_ms: i64,
     pub leaders: Vec<VirtualLeader>,
     pub gps_on: bool,
     pub bsm_on: bool,
     /// Bytes appended to every BSM datagram (garbage tests).
     pub garbage_only: bool,
-    pub bsm_rejected: u64,
 }
 
 pub fn mcity() -> Config {
@@ -104,37 +101,44 @@ pub fn mcity() -> Config {
 impl Bench {
     pub fn new(config: Config, start_m: f64, start_speed_mps: f64) -> Bench {
         let route = config.route().expect("route");
-        let mut safety = SafetyLayer::new(config.safety);
-        safety.seed_speed(start_speed_mps);
+        let mut car = CarComputer::new(CarSetup {
+            route: route.clone(),
+            control: config.control,
+            safety: config.safety,
+            can_rate_hz: config.io.can_rate_hz,
+            bsm_rate_hz: config.io.bsm_rate_hz,
+            gps_sets_clock: false,
+            send_vr_tag: true,
+        })
+        .expect("DBC");
+        car.seed_speed(start_speed_mps);
         Bench {
-            head_unit: HeadUnit::new(route.clone(), config.control),
-            safety,
-            can: HeadUnitCan::new().expect("DBC"),
+            car,
             plant: Plant::new(config.plant, start_m, start_speed_mps),
-            nmea: NmeaDecoder::new(),
             now_ms: T0_MS,
             leaders: Vec::new(),
             gps_on: true,
             bsm_on: true,
             garbage_only: false,
-            bsm_rejected: 0,
             route,
             config,
         }
     }
 
-    /// Feeds one BSM datagram through the same path the UDP shell uses.
+    /// The virtual clock now.
+    pub fn now(&self) -> CarTime {
+        CarTime::virtual_ms(self.now_ms)
+    }
+
+    /// Feeds one BSM datagram through the car computer's intake.
     pub fn feed_datagram(&mut self, datagram: &[u8]) {
-        for found in frames(datagram) {
-            match found {
-                Ok(f) => {
-                    let bsm = Bsm::from_raw(&f.frame.value);
-                    self.safety.note_bsm(self.now_ms);
-                    let _ = self.head_unit.on_bsm(&bsm, self.now_ms);
-                }
-                Err(_) => self.bsm_rejected += 1,
-            }
-        }
+        let now = self.now();
+        self.car.on_datagram(datagram, now);
+    }
+
+    /// Frames the intake refused as undecodable so far.
+    pub fn bsm_rejected(&self) -> u64 {
+        self.car.stats().undecodable
     }
 
     /// Runs one control cycle (inputs due at this time first).
@@ -142,10 +146,7 @@ impl Bench {
         let now = self.now_ms;
         if self.gps_on && (now - T0_MS) % GPS_PERIOD_MS == 0 {
             let text: String = self.plant.nmea(&self.route, now).concat();
-            for fix in self.nmea.push(text.as_bytes()) {
-                self.safety.note_gps(now);
-                self.head_unit.on_gps(&fix, now);
-            }
+            self.car.on_nmea(text.as_bytes(), self.now());
         }
         if self.bsm_on && (now - T0_MS) % BSM_PERIOD_MS == 0 {
             if self.garbage_only {
@@ -159,13 +160,9 @@ impl Bench {
                 }
             }
         }
-        let rec = self.head_unit.step(now);
-        let cmd = self.safety.apply(&rec.request(), now);
-        let frames = [
-            self.can.speed_command(&cmd),
-            self.can.status(&rec, &cmd, now),
-        ];
-        let state = self.plant.step(cmd.speed_mps, CYCLE_MS as f64 / 1000.0);
+        let cycle = self.car.cycle(self.now());
+        let (rec, cmd, frames) = (cycle.recommendation, cycle.command, cycle.frames);
+        let state = self.plant.step(cmd.speed_mps(), CYCLE_MS as f64 / 1000.0);
         self.now_ms += CYCLE_MS;
         Sample {
             now_ms: now,

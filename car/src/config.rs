@@ -99,7 +99,7 @@ impl Config {
             ));
         }
         for entry in &config.io.bsm_in_allow {
-            crate::shell::endpoints::parse_allow_entry(entry).map_err(|_| {
+            parse_allow_entry(entry).map_err(|_| {
                 ConfigError::Invalid(format!(
                     "io.bsm_in_allow: {entry:?} is not an IP address or network (ADDR or ADDR/PREFIX)"
                 ))
@@ -137,6 +137,17 @@ impl Config {
     }
 }
 
+/// One entry of a sender allow-list: an address (`192.168.1.20`) or a
+/// network (`10.0.0.0/24`).
+pub fn parse_allow_entry(text: &str) -> Result<ipnet::IpNet, ipnet::AddrParseError> {
+    let text = text.trim();
+    text.parse::<ipnet::IpNet>().or_else(|e| {
+        text.parse::<std::net::IpAddr>()
+            .map(ipnet::IpNet::from)
+            .map_err(|_| e)
+    })
+}
+
 /// serde fills a `[u8; 4]` from the first four items of a longer array and
 /// ignores the rest, so a 5-byte id would be cut short silently: check the
 /// array's length in the text itself.
@@ -159,7 +170,7 @@ mod tests {
 
     #[test]
     fn the_shipped_mcity_config_parses() {
-        let c = Config::parse(include_str!("../examples/mcity.toml")).unwrap();
+        let c = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
         let r = c.route().unwrap();
         assert!((r.length_m() - 1500.0).abs() < 1e-9);
         let ids: Vec<u16> = r.zones().iter().map(|z| z.id).collect();
@@ -175,7 +186,7 @@ mod tests {
 
     #[test]
     fn unknown_keys_and_bad_rates_are_refused() {
-        let base = include_str!("../examples/mcity.toml");
+        let base = include_str!("../../vehicle/examples/mcity.toml");
         assert!(Config::parse(&format!("{base}\n[bogus]\nx = 1\n")).is_err());
         let bad = base.replace("can_rate_hz = 50.0", "can_rate_hz = 0.0");
         assert!(Config::parse(&bad).is_err());

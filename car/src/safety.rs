@@ -155,23 +155,75 @@ pub struct Request {
     pub ahead: Option<VehicleAhead>,
 }
 
-/// What goes to CAN.
+/// What goes to CAN. Only [`SafetyLayer::apply`] makes one (the fields
+/// are private to this module), so every command has passed the layer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SafeCommand {
+    speed_mps: f64,
+    accel_mps2: f64,
+    accel_max_mps2: f64,
+    decel_max_mps2: f64,
+    mode: Mode,
+    reasons: SafeReasons,
+    following: bool,
+}
+
+impl SafeCommand {
     /// Commanded speed, within `[0, limit]`.
-    pub speed_mps: f64,
+    pub fn speed_mps(&self) -> f64 {
+        self.speed_mps
+    }
+
     /// Commanded acceleration (the slope of the speed command).
-    pub accel_mps2: f64,
+    pub fn accel_mps2(&self) -> f64 {
+        self.accel_mps2
+    }
+
     /// The acceleration bound the ECU should respect.
-    pub accel_max_mps2: f64,
+    pub fn accel_max_mps2(&self) -> f64 {
+        self.accel_max_mps2
+    }
+
     /// The deceleration bound (positive magnitude).
-    pub decel_max_mps2: f64,
+    pub fn decel_max_mps2(&self) -> f64 {
+        self.decel_max_mps2
+    }
+
     /// Active or safe.
-    pub mode: Mode,
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
     /// Why safe, if so.
-    pub reasons: SafeReasons,
+    pub fn reasons(&self) -> SafeReasons {
+        self.reasons
+    }
+
     /// The vehicle ahead held the command below the request.
-    pub following: bool,
+    pub fn following(&self) -> bool {
+        self.following
+    }
+
+    /// A command of given values under the default bounds, for the CAN
+    /// packer's tests only.
+    #[cfg(test)]
+    pub(crate) fn for_tests(
+        speed_mps: f64,
+        accel_mps2: f64,
+        mode: Mode,
+        reasons: SafeReasons,
+        following: bool,
+    ) -> SafeCommand {
+        SafeCommand {
+            speed_mps,
+            accel_mps2,
+            accel_max_mps2: 1.5,
+            decel_max_mps2: 3.0,
+            mode,
+            reasons,
+            following,
+        }
+    }
 }
 
 /// Counters of the safety layer.

@@ -1,8 +1,10 @@
-//! BSM in to CAN frame out: one received datagram (1609.2-wrapped BSM of the
-//! leader) through envelope scan, decode, the head unit's intake and cycle,
-//! the safety layer, DBC packing of both frames and their candump lines.
+//! BSM in to CAN frame out through the car computer `vrbridge vehicle`
+//! runs: one received datagram (1609.2-wrapped BSM of the leader) through
+//! [`CarComputer::on_datagram`] (envelope scan, decode, age gate, the head
+//! unit's intake) and [`CarComputer::cycle`] (head unit, safety layer, DBC
+//! packing of both frames), and their candump lines.
 //!
-//! `cargo bench -p vehicle --bench bsm_to_can` prints p50/p99/max of a
+//! `cargo bench -p car --bench bsm_to_can` prints p50/p99/max of a
 //! timed loop first (criterion reports means, the goal is a p99 under
 //! 1 ms), then runs criterion. Two cases: "steady" (the leader's merge time
 //! holds, the cycle follows the plan) and "replan" (every BSM moves the
@@ -10,16 +12,14 @@
 //! latter also in the speed reduction zone, whose prescribed merge speed
 //! makes planning search for a feasible merge time.
 
+use car::can::candump::log_line;
+use car::config::Config;
+use car::gps::GpsFix;
+use car::{CarComputer, CarSetup, CarTime};
 use criterion::{criterion_group, Criterion};
-use j2735::{frames, sec_mark_of, wrap_ieee1609_unsecured, Bsm, VrTag};
+use j2735::{sec_mark_of, wrap_ieee1609_unsecured, Bsm, VrTag};
 use std::hint::black_box;
 use std::time::Instant;
-use vehicle::can::candump::log_line;
-use vehicle::can::HeadUnitCan;
-use vehicle::config::Config;
-use vehicle::gps::GpsFix;
-use vehicle::head_unit::HeadUnit;
-use vehicle::safety::SafetyLayer;
 
 const T0_MS: i64 = 1_702_566_000_000;
 const CYCLE_MS: i64 = 20;
@@ -27,10 +27,8 @@ const CYCLE_MS: i64 = 20;
 const CYCLES_PER_RUN: i64 = 100;
 
 struct Rig {
-    template: (HeadUnit, SafetyLayer),
-    head_unit: HeadUnit,
-    safety: SafetyLayer,
-    can: HeadUnitCan,
+    template: CarComputer,
+    car: CarComputer,
     k: i64,
     replan: bool,
     zone: u16,
@@ -39,10 +37,18 @@ struct Rig {
 impl Rig {
     /// A car 10 m into zone `zone`'s control zone at 15 m/s.
     fn new(replan: bool, zone: u16) -> Rig {
-        let config = Config::parse(include_str!("../examples/mcity.toml")).unwrap();
+        let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
         let route = config.route().unwrap();
-        let mut head_unit = HeadUnit::new(route.clone(), config.control);
-        let mut safety = SafetyLayer::new(config.safety);
+        let mut car = CarComputer::new(CarSetup {
+            route: route.clone(),
+            control: config.control,
+            safety: config.safety,
+            can_rate_hz: config.io.can_rate_hz,
+            bsm_rate_hz: config.io.bsm_rate_hz,
+            gps_sets_clock: false,
+            send_vr_tag: true,
+        })
+        .unwrap();
         let start_m = route
             .zones()
             .iter()
@@ -56,13 +62,10 @@ impl Rig {
             course_deg: Some(heading),
             ..GpsFix::default()
         };
-        head_unit.on_gps(&fix, T0_MS);
-        safety.note_gps(T0_MS);
+        car.on_gps_fix(&fix, CarTime::virtual_ms(T0_MS));
         Rig {
-            template: (head_unit.clone(), safety.clone()),
-            head_unit,
-            safety,
-            can: HeadUnitCan::new().unwrap(),
+            template: car.clone(),
+            car,
             k: 0,
             replan,
             zone,
@@ -95,8 +98,7 @@ impl Rig {
     /// Prepares the next iteration's input (not timed).
     fn next_input(&mut self) -> (Vec<u8>, i64) {
         if self.k % CYCLES_PER_RUN == 0 {
-            self.head_unit = self.template.0.clone();
-            self.safety = self.template.1.clone();
+            self.car = self.template.clone();
         }
         let now = T0_MS + (self.k % CYCLES_PER_RUN) * CYCLE_MS;
         self.k += 1;
@@ -105,19 +107,13 @@ impl Rig {
 
     /// The timed path: datagram in, two candump lines out.
     fn bsm_to_can(&mut self, datagram: &[u8], now_ms: i64) -> [String; 2] {
-        for found in frames(datagram).flatten() {
-            let bsm = Bsm::from_raw(&found.frame.value);
-            self.safety.note_bsm(now_ms);
-            let _ = self.head_unit.on_bsm(&bsm, now_ms);
-        }
-        self.safety.note_gps(now_ms);
-        let rec = self.head_unit.step(now_ms);
-        let cmd = self.safety.apply(&rec.request(), now_ms);
-        let speed = self.can.speed_command(&cmd);
-        let status = self.can.status(&rec, &cmd, now_ms);
+        let now = CarTime::virtual_ms(now_ms);
+        self.car.on_datagram(datagram, now);
+        let cycle = self.car.cycle(now);
+        let [speed, status] = cycle.frames;
         [
-            log_line(&speed, "can0", now_ms * 1000),
-            log_line(&status, "can0", now_ms * 1000),
+            log_line(&speed, "can0", now.system_unix_us),
+            log_line(&status, "can0", now.system_unix_us),
         ]
     }
 }
@@ -134,7 +130,7 @@ fn percentiles(name: &str, replan: bool, zone: u16) {
             samples_ns.push(ns);
         }
     }
-    let c = rig.head_unit.counters();
+    let c = rig.car.stats().head_unit;
     println!(
         "bsm_to_can/{name}: last run of {CYCLES_PER_RUN} cycles: {} merge assignments, {} plans",
         c.merge_assignments, c.plans

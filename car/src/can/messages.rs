@@ -9,7 +9,7 @@ use crate::head_unit::Recommendation;
 use crate::safety::SafeCommand;
 
 /// The DBC text the frames are packed from.
-pub const VRBRIDGE_DBC: &str = include_str!("../../can/vrbridge.dbc");
+pub const VRBRIDGE_DBC: &str = include_str!("../../../vehicle/can/vrbridge.dbc");
 
 /// Message names in the DBC.
 pub const SPEED_COMMAND: &str = "VRB_SpeedCommand";
@@ -29,6 +29,7 @@ pub fn checksum(frame: &CanFrame) -> u8 {
     0xFF ^ (sum & 0xFF) as u8
 }
 
+#[derive(Debug, Clone)]
 struct Packed {
     codec: MessageCodec,
     alive: usize,
@@ -57,6 +58,7 @@ impl Packed {
 }
 
 /// Signal indices of the speed command.
+#[derive(Debug, Clone)]
 struct SpeedIdx {
     speed: usize,
     accel: usize,
@@ -66,6 +68,7 @@ struct SpeedIdx {
 }
 
 /// Signal indices of the status frame.
+#[derive(Debug, Clone)]
 struct StatusIdx {
     zone: usize,
     guidance: usize,
@@ -78,6 +81,7 @@ struct StatusIdx {
 }
 
 /// Packs the head unit's frames; holds their alive counters.
+#[derive(Debug, Clone)]
 pub struct HeadUnitCan {
     speed: Packed,
     speed_idx: SpeedIdx,
@@ -136,11 +140,11 @@ impl HeadUnitCan {
         let i = &self.speed_idx;
         let mut f = c.empty_frame();
         let clamped = [
-            c.set(&mut f, i.speed, cmd.speed_mps),
-            c.set(&mut f, i.accel, cmd.accel_mps2),
-            c.set(&mut f, i.mode, f64::from(cmd.mode.code())),
-            c.set(&mut f, i.accel_max, cmd.accel_max_mps2),
-            c.set(&mut f, i.decel_max, cmd.decel_max_mps2),
+            c.set(&mut f, i.speed, cmd.speed_mps()),
+            c.set(&mut f, i.accel, cmd.accel_mps2()),
+            c.set(&mut f, i.mode, f64::from(cmd.mode().code())),
+            c.set(&mut f, i.accel_max, cmd.accel_max_mps2()),
+            c.set(&mut f, i.decel_max, cmd.decel_max_mps2()),
         ];
         self.clamped += clamped.iter().filter(|c| **c).count() as u64;
         self.speed.seal(&mut f);
@@ -159,17 +163,17 @@ impl HeadUnitCan {
             c.set(
                 &mut f,
                 i.gps_fresh,
-                f64::from(u8::from(!cmd.reasons.gps_stale)),
+                f64::from(u8::from(!cmd.reasons().gps_stale)),
             ),
             c.set(
                 &mut f,
                 i.bsm_fresh,
-                f64::from(u8::from(!cmd.reasons.bsm_stale)),
+                f64::from(u8::from(!cmd.reasons().bsm_stale)),
             ),
             c.set(&mut f, i.leader, f64::from(u8::from(rec.leader.is_some()))),
             c.set(&mut f, i.distance, rec.distance_to_mz_m.unwrap_or(0.0)),
             c.set(&mut f, i.ttm, ttm),
-            c.set(&mut f, i.following, f64::from(u8::from(cmd.following))),
+            c.set(&mut f, i.following, f64::from(u8::from(cmd.following()))),
         ];
         self.clamped += clamped.iter().filter(|c| **c).count() as u64;
         self.status.seal(&mut f);
@@ -183,15 +187,7 @@ mod tests {
     use crate::safety::{Mode, SafeReasons};
 
     fn cmd(speed: f64, mode: Mode) -> SafeCommand {
-        SafeCommand {
-            speed_mps: speed,
-            accel_mps2: -0.37,
-            accel_max_mps2: 1.5,
-            decel_max_mps2: 3.0,
-            mode,
-            reasons: SafeReasons::default(),
-            following: false,
-        }
+        SafeCommand::for_tests(speed, -0.37, mode, SafeReasons::default(), false)
     }
 
     #[test]
@@ -232,8 +228,7 @@ mod tests {
         let mut can = HeadUnitCan::new().unwrap();
         let route = crate::route::tests::square_route();
         let rec = crate::head_unit::HeadUnit::new(route, Default::default()).step(0);
-        let mut held = cmd(5.0, Mode::Active);
-        held.following = true;
+        let held = SafeCommand::for_tests(5.0, -0.37, Mode::Active, SafeReasons::default(), true);
         let on = can.status(&rec, &held, 0);
         let off = can.status(&rec, &cmd(5.0, Mode::Active), 0);
         assert_eq!(on.data[5] & 0x10, 0x10);

@@ -47,7 +47,7 @@ pub enum NmeaLineError {
 }
 
 /// Splits a byte stream into lines and decodes them.
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct NmeaDecoder {
     line: Vec<u8>,
     overlong: bool,

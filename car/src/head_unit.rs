@@ -566,7 +566,7 @@ mod tests {
     const T0_MS: i64 = 1_702_566_000_000;
 
     fn head_unit_at(distance_m: f64, speed_mps: f64) -> HeadUnit {
-        let config = Config::parse(include_str!("../examples/mcity.toml")).unwrap();
+        let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
         let route = config.route().unwrap();
         let (lat, lon, course) = route.wgs84_at(distance_m);
         let mut hu = HeadUnit::new(route, config.control);
@@ -600,7 +600,7 @@ mod tests {
 
     #[test]
     fn no_fix_means_standstill_and_open_road_means_the_limit() {
-        let config = Config::parse(include_str!("../examples/mcity.toml")).unwrap();
+        let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
         let mut hu = HeadUnit::new(config.route().unwrap(), config.control);
         let r = hu.step(T0_MS);
         assert_eq!((r.guidance, r.speed_mps), (Guidance::NoFix, 0.0));
