@@ -19,10 +19,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
         "bridge",
         &["j2735", "sim_adapter", "recordings", "transport", "geodesy"],
     ),
-    (
-        "vehicle",
-        &["j2735", "controller", "recordings", "transport", "geodesy"],
-    ),
+    ("car", &["j2735", "controller", "geodesy"]),
+    ("vehicle", &["car", "j2735", "transport"]),
 ];
 
 /// The crates that think: no runtime, no network library below them.
@@ -32,6 +30,7 @@ const THINKING: &[&str] = &[
     "geodesy",
     "sim_adapter",
     "recordings",
+    "car",
 ];
 
 /// Crates that mean I/O or an async runtime.
@@ -53,7 +52,7 @@ const CLOCK_FREE: &[(&str, &[&str])] = &[
     ("geodesy/src", &[]),
     ("recordings/src", &[]),
     ("sim-adapter/src", &["sumo"]),
-    ("vehicle/src", &["shell"]),
+    ("car/src", &[]),
 ];
 
 const CLOCK_READS: &[&str] = &[
@@ -227,5 +226,51 @@ fn thinking_code_reads_no_clock() {
     assert!(
         offenders.is_empty(),
         "clock read in thinking code: {offenders:?}"
+    );
+}
+
+/// The car computer's parts, which only the `car` crate puts together.
+const CAR_PARTS: &[&str] = &["HeadUnit::new(", "SafetyLayer::new(", "HeadUnitCan::new("];
+
+/// Folders of Rust code outside the `car` crate that could wire the car's
+/// parts by hand.
+const OUTSIDE_CAR: &[&str] = &[
+    "src",
+    "tests",
+    "vehicle",
+    "bridge",
+    "sim-adapter",
+    "transport",
+    "recordings",
+    "controller",
+    "geodesy",
+    "encoder/src",
+];
+
+#[test]
+fn only_the_car_crate_wires_head_unit_safety_layer_and_can() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in OUTSIDE_CAR {
+        rust_files(&root.join(dir), &["target"], &mut files);
+    }
+    let mut offenders = Vec::new();
+    for file in &files {
+        // This file names the parts to look for them.
+        if file.ends_with("tests/architecture.rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(file).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            if CAR_PARTS.iter().any(|p| code.contains(p)) {
+                offenders.push(format!("{}:{}", file.display(), n + 1));
+            }
+        }
+    }
+    assert!(files.len() > 100, "found only {} source files", files.len());
+    assert!(
+        offenders.is_empty(),
+        "the car computer's parts wired outside the car crate (drive car::CarComputer instead): {offenders:?}"
     );
 }

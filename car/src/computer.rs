@@ -491,3 +491,117 @@ impl CarComputer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::safety::Mode;
+    use j2735::sec_mark_of;
+
+    const T0_MS: i64 = 1_702_566_000_000;
+
+    fn computer(send_vr_tag: bool) -> CarComputer {
+        let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
+        CarComputer::new(CarSetup {
+            route: config.route().unwrap(),
+            control: config.control,
+            safety: config.safety,
+            can_rate_hz: config.io.can_rate_hz,
+            bsm_rate_hz: config.io.bsm_rate_hz,
+            gps_sets_clock: false,
+            send_vr_tag,
+        })
+        .unwrap()
+    }
+
+    fn bsm_at(sent_ms: i64) -> Vec<u8> {
+        Bsm {
+            temporary_id: [0xBA, 0xC0, 0, 1],
+            sec_mark_ms: Some(sec_mark_of(sent_ms)),
+            ..Bsm::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    /// A u-blox's epoch is RMC, VTG, GGA: the last sentence has no course,
+    /// and the own BSM must still carry the heading (until it ages out).
+    #[test]
+    fn the_own_bsm_keeps_the_last_course_across_an_epoch_ending_in_gga() {
+        let mut car = computer(true);
+        let epoch = concat!(
+            "$GPRMC,150000.00,A,4217.97000,N,08341.89800,W,23.326,87.5,141223,,,A*4A\r\n",
+            "$GPVTG,87.5,T,,M,23.326,N,43.200,K,A*34\r\n",
+            "$GPGGA,150000.00,4217.97000,N,08341.89800,W,1,08,0.9,270.0,M,-34.0,M,,*5D\r\n",
+        );
+        let now = CarTime::virtual_ms(T0_MS);
+        assert_eq!(car.on_nmea(epoch.as_bytes(), now), 3);
+        let frame = car.poll_own_bsm(now).unwrap();
+        let bsm = Bsm::decode(&frame).unwrap();
+        assert!((bsm.heading_deg.unwrap() - 87.5).abs() < 0.02, "{bsm:?}");
+        assert!(bsm.latitude_deg.is_some());
+        let later = CarTime::virtual_ms(T0_MS + 2_100);
+        let frame = car.poll_own_bsm(later).unwrap();
+        assert_eq!(Bsm::decode(&frame).unwrap().heading_deg, None, "aged out");
+    }
+
+    #[test]
+    fn cycles_and_own_bsms_come_when_due_and_missed_ones_are_skipped() {
+        let mut car = computer(true);
+        let at = |ms: i64| CarTime::virtual_ms(T0_MS + ms);
+        assert!(car.poll_can(at(0)).is_some(), "the first is due at once");
+        assert!(car.poll_can(at(19)).is_none());
+        assert!(car.poll_can(at(20)).is_some());
+        assert_eq!(car.next_can_due_us(), Some((T0_MS + 40) * 1000));
+        // A stall of 100 ms: one cycle then, the next a period later.
+        assert!(car.poll_can(at(125)).is_some());
+        assert!(car.poll_can(at(140)).is_none());
+        assert!(car.poll_can(at(145)).is_some());
+        assert!(car.poll_own_bsm(at(0)).is_some());
+        assert!(car.poll_own_bsm(at(99)).is_none());
+        assert!(car.poll_own_bsm(at(100)).is_some());
+        let s = car.stats();
+        assert_eq!((s.cycles, s.can_frames, s.own_bsms), (4, 8, 2));
+        assert_eq!(car.poll_timeout(), Some((T0_MS + 165) * 1000));
+    }
+
+    #[test]
+    fn garbage_is_counted_and_only_fresh_bsms_keep_the_link_alive() {
+        let mut car = computer(true);
+        let now = CarTime::virtual_ms(T0_MS);
+        assert_eq!(
+            car.on_frame(&[0xFF, 0x00, 0x13], now),
+            FrameIntake::Undecodable
+        );
+        assert_eq!(car.on_datagram(&[], now), 0);
+        assert_eq!(car.on_datagram(&[0x00, 0x14, 0xFF, 0xFF, 0x13], now), 0);
+        assert!(!car.on_gpsd_json("{\"class\":\"VERSION\"}", now));
+        assert!(matches!(
+            car.on_frame(&bsm_at(T0_MS - 1_000), now),
+            FrameIntake::Dropped { .. }
+        ));
+        assert!(matches!(
+            car.on_frame(&bsm_at(T0_MS - 50), now),
+            FrameIntake::Filed(_)
+        ));
+        let s = car.stats();
+        assert_eq!((s.frames_in, s.undecodable), (5, 3));
+        assert_eq!((s.bsm_fresh, s.bsm_stale), (1, 1));
+        // No GPS yet: the cycle is SAFE whatever the BSMs say.
+        let cycle = car.cycle(now);
+        assert_eq!(cycle.command.mode(), Mode::Safe);
+        assert!(cycle.command.reasons().gps_stale && !cycle.command.reasons().bsm_stale);
+    }
+
+    #[test]
+    fn a_human_driven_car_sends_no_vr_tag_and_packs_no_frames() {
+        let mut car = computer(false);
+        let now = CarTime::virtual_ms(T0_MS);
+        let _ = car.watch(now);
+        let bsm = Bsm::decode(&car.own_bsm(now).unwrap()).unwrap();
+        assert!(bsm.vr_tag().control_zone.is_none());
+        let s = car.stats();
+        assert_eq!((s.watched_cycles, s.cycles, s.can_frames), (1, 0, 0));
+    }
+}
