@@ -363,6 +363,22 @@ mod tests {
     }
 
     #[test]
+    fn the_vd_car_packs_its_commands_into_can_frames_and_the_human_does_not() {
+        let t0_ms = 1_704_067_200_000;
+        for (driver, per_cycle) in [(CarDriver::Optimal, 2), (CarDriver::Baseline, 0)] {
+            let mut c = car(driver);
+            for k in 0..10 {
+                let ms = t0_ms + k * 100;
+                c.gps(ms);
+                c.drive(k as f64 * 0.1, ms, 5, 20);
+            }
+            let k = c.counters();
+            assert_eq!(k.cycles, 50);
+            assert_eq!(k.can_frames, per_cycle * k.cycles, "{driver:?}");
+        }
+    }
+
+    #[test]
     fn garbage_frames_are_counted_not_fatal() {
         let mut c = car(CarDriver::Optimal);
         c.on_frame(&[0xFF, 0x00, 0x13], 0);
