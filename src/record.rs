@@ -9,8 +9,9 @@
 
 use crate::replay::{mqtt_broker, parse_udp_url, stop_flag};
 use anyhow::{bail, Context};
-use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record, Transport};
+use recordings::{FlushPolicy, Record, RecordingWriter, Transport};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::path::Path;
 use std::process::ExitCode;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -99,42 +100,6 @@ struct Source {
     count: usize,
 }
 
-/// Either writer, chosen by the file's extension.
-enum Writer {
-    Pcapng(PcapngWriter<std::fs::File>),
-    Json(JsonLinesWriter<std::fs::File>),
-}
-
-impl Writer {
-    fn write(&mut self, record: &Record, now_us: i64) -> std::io::Result<()> {
-        match self {
-            Writer::Pcapng(w) => w.write(record, now_us),
-            Writer::Json(w) => w.write(record, now_us),
-        }
-    }
-
-    fn tick(&mut self, now_us: i64) -> std::io::Result<()> {
-        match self {
-            Writer::Pcapng(w) => w.tick(now_us),
-            Writer::Json(w) => w.tick(now_us),
-        }
-    }
-
-    fn flush_due_us(&self) -> Option<i64> {
-        match self {
-            Writer::Pcapng(w) => w.flush_due_us(),
-            Writer::Json(w) => w.flush_due_us(),
-        }
-    }
-
-    fn finish(self) -> std::io::Result<()> {
-        match self {
-            Writer::Pcapng(w) => w.finish().map(drop),
-            Writer::Json(w) => w.finish().map(drop),
-        }
-    }
-}
-
 /// Runs the subcommand.
 pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     if args.listen.is_empty() && args.mqtt.is_none() {
@@ -219,11 +184,8 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
 
     let file =
         std::fs::File::create(&args.out).with_context(|| format!("creating {}", args.out))?;
-    let mut writer = if args.out.ends_with(".jsonl") || args.out.ends_with(".json") {
-        Writer::Json(JsonLinesWriter::new(file, FlushPolicy::HUNDRED_MS))
-    } else {
-        Writer::Pcapng(PcapngWriter::new(file, FlushPolicy::HUNDRED_MS)?)
-    };
+    let mut writer =
+        RecordingWriter::for_path(Path::new(&args.out), file, FlushPolicy::HUNDRED_MS)?;
     let deadline = args
         .duration
         .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));

@@ -8,7 +8,7 @@
 //! reported, counted, and the replay goes on.
 
 use anyhow::{bail, Context};
-use recordings::ifm::{immediate_forward, IfmSettings};
+use j2735::ifm::{immediate_forward, IfmSettings};
 use recordings::pacing::{Pacer, Window};
 use recordings::{read_from, sniff, Format, ReadError, Record};
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};

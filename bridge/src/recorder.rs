@@ -1,19 +1,15 @@
 //! The recording hook: every frame in and out, to pcapng or JSON lines
-//! (chosen by the file's extension), flushed at least every 100 ms.
+//! (chosen by the file's extension, `recordings::RecordingWriter`), flushed
+//! at least every 100 ms. A failing disk stops the recording, never the loop.
 
 use crate::error::BridgeError;
-use recordings::{FlushPolicy, JsonLinesWriter, PcapngWriter, Record};
+use recordings::{FlushPolicy, Record, RecordingWriter};
 use std::fs::File;
 use std::path::Path;
 
-enum Writer {
-    Pcapng(PcapngWriter<File>),
-    Json(JsonLinesWriter<File>),
-}
-
 /// A recording being written.
 pub struct Recorder {
-    writer: Writer,
+    writer: RecordingWriter<File>,
     written: u64,
     failed: bool,
 }
@@ -27,22 +23,18 @@ impl std::fmt::Debug for Recorder {
 }
 
 impl Recorder {
-    /// Creates `path`: JSON lines for `.jsonl`/`.json`, else pcapng.
+    /// Creates `path`: JSON lines for `.jsonl`/`.json`, else pcapng;
+    /// flushed every 100 ms at least.
     pub fn create(path: &Path) -> Result<Recorder, BridgeError> {
+        Recorder::create_with(path, FlushPolicy::HUNDRED_MS)
+    }
+
+    /// Creates `path` with its own flush policy.
+    pub fn create_with(path: &Path, policy: FlushPolicy) -> Result<Recorder, BridgeError> {
         let what = || format!("creating recording {}", path.display());
         let file = File::create(path).map_err(BridgeError::io(what()))?;
-        let json = matches!(
-            path.extension().and_then(|e| e.to_str()),
-            Some("jsonl" | "json")
-        );
-        let writer = if json {
-            Writer::Json(JsonLinesWriter::new(file, FlushPolicy::HUNDRED_MS))
-        } else {
-            Writer::Pcapng(
-                PcapngWriter::new(file, FlushPolicy::HUNDRED_MS)
-                    .map_err(BridgeError::io(what()))?,
-            )
-        };
+        let writer =
+            RecordingWriter::for_path(path, file, policy).map_err(BridgeError::io(what()))?;
         Ok(Recorder {
             writer,
             written: 0,
@@ -56,11 +48,7 @@ impl Recorder {
         if self.failed {
             return;
         }
-        let result = match &mut self.writer {
-            Writer::Pcapng(w) => w.write(record, now_us),
-            Writer::Json(w) => w.write(record, now_us),
-        };
-        match result {
+        match self.writer.write(record, now_us) {
             Ok(()) => self.written += 1,
             Err(error) => {
                 self.failed = true;
@@ -74,11 +62,7 @@ impl Recorder {
         if self.failed {
             return;
         }
-        let result = match &mut self.writer {
-            Writer::Pcapng(w) => w.tick(now_us),
-            Writer::Json(w) => w.tick(now_us),
-        };
-        if let Err(error) = result {
+        if let Err(error) = self.writer.tick(now_us) {
             self.failed = true;
             tracing::error!(%error, "recording failed; the bridge goes on without it");
         }
@@ -89,12 +73,16 @@ impl Recorder {
         self.written
     }
 
+    /// Whether writing failed (and the recording stopped).
+    pub fn failed(&self) -> bool {
+        self.failed
+    }
+
     /// Flushes and closes the file.
     pub fn finish(self) -> Result<(), BridgeError> {
-        let what = "finishing the recording";
-        match self.writer {
-            Writer::Pcapng(w) => w.finish().map(drop).map_err(BridgeError::io(what)),
-            Writer::Json(w) => w.finish().map(drop).map_err(BridgeError::io(what)),
-        }
+        self.writer
+            .finish()
+            .map(drop)
+            .map_err(BridgeError::io("finishing the recording"))
     }
 }

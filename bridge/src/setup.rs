@@ -3,8 +3,8 @@
 use crate::config::{BridgeConfig, SimKind};
 use crate::error::BridgeError;
 use crate::geodesy::{LocalOrigin, Wgs84};
-use crate::sim_area::SimArea;
 use crate::sumo_grid::{calibrate, Projected};
+use bridge_core::SimArea;
 use sim_adapter::sumo::{SumoConfig, SumoSimulator};
 use sim_adapter::{trajectory, Corridor, RunConfig, Scenario, Simulator};
 use std::path::PathBuf;

@@ -1,186 +1,26 @@
-//! The thin tokio shell around [`BridgeCore`]: clocks, sockets, the MQTT
-//! link, the recording, Ctrl-C, and the counters at exit.
+//! The thin tokio shell around [`BridgeCore`]: the clocks, Ctrl-C, and the
+//! counters at exit; each step's I/O is [`BridgeIo`]'s.
 
-use crate::config::{BridgeConfig, MqttConfig};
-use crate::core::{BridgeCore, CoreConfig, StepOutput};
-use crate::counters::{BridgeStats, MqttStats};
+use crate::config::BridgeConfig;
 use crate::error::BridgeError;
+use crate::io_step::BridgeIo;
 use crate::pacer::Pacer;
 use crate::recorder::Recorder;
 use crate::setup;
-use crate::sim_clock::SimClock;
-use recordings::{Record, Transport};
+use crate::stats::BridgeStats;
+use bridge_core::{BridgeCore, CoreConfig, SimClock};
 use sim_adapter::Simulator;
 use std::future::Future;
-use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
-use std::sync::{Arc, Mutex};
 use std::time::Instant as StdInstant;
 use tokio::sync::watch;
 use tokio::time::{Duration, Instant};
-use transport::{
-    topics, EmbeddedBroker, Framing, Inbound, LatestQueue, LogLimiter, MqttLink, MqttUrl,
-    RxCounters, UdpRx, UdpTx,
-};
+use transport::LogLimiter;
 
-/// Received datagrams waiting for the next step at most; newest win.
-const INBOUND_QUEUE: usize = 1024;
 /// Simulated seconds between progress lines.
 const PROGRESS_EVERY_S: f64 = 10.0;
 
-/// One received datagram with the frames found in it.
-struct RxItem {
-    from: SocketAddr,
-    local: SocketAddr,
-    raw: Vec<u8>,
-    frames: Vec<Vec<u8>>,
-}
-
-/// The UDP receiver running in its own task.
-struct UdpInput {
-    queue: Arc<LatestQueue<RxItem>>,
-    counters: Arc<Mutex<RxCounters>>,
-    task: tokio::task::JoinHandle<()>,
-}
-
-/// The MQTT side.
-struct MqttSide {
-    link: MqttLink,
-    prefix: String,
-    broker: SocketAddr,
-    max_payload_bytes: usize,
-    // Kept alive for the run.
-    _embedded: Option<EmbeddedBroker>,
-}
-
-/// Where the virtual vehicles' BSMs go over UDP.
-struct UdpOutput {
-    v4: Option<UdpTx>,
-    v6: Option<UdpTx>,
-    obus: Vec<(SocketAddr, Framing)>,
-}
-
-impl UdpOutput {
-    fn socket_for(&self, to: &SocketAddr) -> Option<&UdpTx> {
-        if to.is_ipv4() {
-            self.v4.as_ref()
-        } else {
-            self.v6.as_ref()
-        }
-    }
-}
-
 fn now_utc_ms() -> i64 {
     chrono::Utc::now().timestamp_millis()
-}
-
-async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError> {
-    let mut obus = Vec::new();
-    for obu in &config.obu {
-        let to = crate::config::parse_udp_url(&obu.to)?;
-        let framing = obu
-            .framing
-            .parse::<Framing>()
-            .map_err(|e| BridgeError::Config(e.to_string()))?;
-        obus.push((to, framing));
-    }
-    let ifm = recordings::ifm::IfmSettings {
-        message_type: "BSM".into(),
-        psid: config.ifm.psid.clone(),
-        priority: config.ifm.priority,
-        tx_mode: config.ifm.tx_mode.clone(),
-        tx_channel: config.ifm.tx_channel,
-    };
-    let bind = |local: SocketAddr| {
-        let ifm = ifm.clone();
-        async move {
-            UdpTx::bind(local)
-                .await
-                .map(|tx| tx.with_ifm_settings(ifm))
-                .map_err(BridgeError::io(format!("binding UDP sender {local}")))
-        }
-    };
-    let v4 = if obus.iter().any(|(a, _)| a.is_ipv4()) {
-        Some(bind(SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0))).await?)
-    } else {
-        None
-    };
-    let v6 = if obus.iter().any(|(a, _)| a.is_ipv6()) {
-        Some(bind(SocketAddr::from((Ipv6Addr::UNSPECIFIED, 0))).await?)
-    } else {
-        None
-    };
-    for (to, framing) in &obus {
-        tracing::info!(%to, %framing, "sending virtual vehicles' BSMs over UDP");
-    }
-    Ok(UdpOutput { v4, v6, obus })
-}
-
-async fn open_udp_input(config: &BridgeConfig) -> Result<Option<UdpInput>, BridgeError> {
-    let Some(listen) = &config.listen else {
-        return Ok(None);
-    };
-    let addr = crate::config::parse_udp_url(&listen.addr)?;
-    let mut rx = UdpRx::bind(addr, listen.allow.clone(), listen.max_datagram_bytes)
-        .await
-        .map_err(BridgeError::io(format!("binding UDP listener {addr}")))?;
-    let local = rx
-        .local_addr()
-        .map_err(BridgeError::io("reading the listener's address"))?;
-    tracing::info!(%local, "listening for the car's BSMs over UDP");
-    let queue = Arc::new(LatestQueue::new(INBOUND_QUEUE));
-    let counters = Arc::new(Mutex::new(RxCounters::default()));
-    let (q, c) = (queue.clone(), counters.clone());
-    let task = tokio::spawn(async move {
-        loop {
-            let inbound = rx.recv().await;
-            if let Ok(mut shared) = c.lock() {
-                *shared = *rx.counters();
-            }
-            if let Inbound::Frames { from, frames, raw } = inbound {
-                q.push(RxItem {
-                    from,
-                    local,
-                    raw,
-                    frames,
-                });
-            }
-        }
-    });
-    Ok(Some(UdpInput {
-        queue,
-        counters,
-        task,
-    }))
-}
-
-async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide, BridgeError> {
-    let url: MqttUrl = m
-        .broker
-        .parse()
-        .map_err(|e: transport::TransportError| BridgeError::Config(e.to_string()))?;
-    let (url, embedded) = if url.is_embedded() {
-        let listen = crate::config::parse_udp_url(&m.embedded_listen)?;
-        let broker = EmbeddedBroker::start(listen)?;
-        tracing::info!(addr = %broker.addr(), "embedded MQTT broker started");
-        (MqttUrl::tcp(broker.addr()), Some(broker))
-    } else {
-        (url, None)
-    };
-    let link = MqttLink::connect(&url, &m.client_id, &[topics::ego_filter(&m.prefix)]).await?;
-    let broker = format!("{}:{}", url.host, url.port)
-        .parse()
-        .unwrap_or(SocketAddr::from((
-            Ipv4Addr::LOCALHOST,
-            recordings::MQTT_PORT,
-        )));
-    tracing::info!(broker = %url, prefix = %m.prefix, "MQTT: publishing virtual BSMs, subscribed to ego BSMs");
-    Ok(MqttSide {
-        link,
-        prefix: m.prefix.clone(),
-        broker,
-        max_payload_bytes,
-        _embedded: embedded,
-    })
 }
 
 /// How a run ended: its counters, whatever happened, and the error that
@@ -242,21 +82,7 @@ async fn run_until_stopped(
     let live_start_s = sim.time_s();
     let virtual_clock = config.clock.virtual_clock;
 
-    let output = open_udp_output(&config).await?;
-    let input = open_udp_input(&config).await?;
-    let max_payload = config
-        .listen
-        .as_ref()
-        .map_or(2048, |l| l.max_datagram_bytes);
-    // Received datagrams / messages taken in per step at most.
-    let intake_per_step = config
-        .listen
-        .as_ref()
-        .map_or(64, |l| l.max_datagrams_per_step);
-    let mut mqtt = match &config.mqtt {
-        Some(m) => Some(open_mqtt(m, max_payload).await?),
-        None => None,
-    };
+    let mut io = BridgeIo::open(&config).await?;
     let mut recorder = match &config.record {
         Some(path) => {
             tracing::info!(file = %path.display(), "recording every frame in and out");
@@ -264,9 +90,6 @@ async fn run_until_stopped(
         }
         None => None,
     };
-    if output.obus.is_empty() && mqtt.is_none() {
-        tracing::warn!("no transport configured: BSMs are built but sent nowhere");
-    }
 
     let (stop_tx, mut stop_rx) = watch::channel(false);
     tokio::spawn(async move {
@@ -274,7 +97,7 @@ async fn run_until_stopped(
         let _ = stop_tx.send(true);
     });
 
-    for (to, _) in &output.obus {
+    for to in io.obus() {
         stats.sent.udp.entry(to.to_string()).or_insert(0);
     }
     let end_s = config.clock.duration_s.map(|d| live_start_s + d);
@@ -300,7 +123,6 @@ async fn run_until_stopped(
     let mut core = BridgeCore::new(sim, clock, origin, core_config);
     let mut virtual_index: u64 = 0;
     let mut late_log = LogLimiter::default();
-    let mut send_log = LogLimiter::default();
     let mut next_progress_s = live_start_s + PROGRESS_EVERY_S;
     tracing::info!(
         step_s,
@@ -351,61 +173,15 @@ async fn run_until_stopped(
         } else {
             now_utc_ms() * 1000
         };
-        // A bounded intake per step, the newest first to go in: a flood of
-        // datagrams costs the step a fixed amount at most.
-        let mut inbound: Vec<Vec<u8>> = Vec::new();
-        if let Some(input) = &input {
-            let (items, dropped) = input.queue.take_newest(intake_per_step);
-            stats.dropped.intake_overflow += dropped as u64;
-            for item in items {
-                if let Some(r) = recorder.as_mut() {
-                    r.write(
-                        &Record::rx(now_us, Transport::Udp, item.local, item.from, item.raw),
-                        now_us,
-                    );
-                }
-                inbound.extend(item.frames);
-            }
-        }
-        if let Some(m) = mqtt.as_mut() {
-            let (messages, dropped) = m.link.take_newest(intake_per_step);
-            stats.dropped.intake_overflow += dropped as u64;
-            stats.received.mqtt_messages += dropped as u64;
-            for (topic, payload) in messages {
-                stats.received.mqtt_messages += 1;
-                if let Some(r) = recorder.as_mut() {
-                    let local = SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0));
-                    r.write(
-                        &Record::rx(now_us, Transport::Mqtt, local, m.broker, payload.clone())
-                            .with_topic(topic),
-                        now_us,
-                    );
-                }
-                if payload.len() > m.max_payload_bytes {
-                    stats.dropped.mqtt_oversize += 1;
-                    continue;
-                }
-                inbound.push(payload);
-            }
-        }
-
+        let inbound = io.take_inbound(now_us, recorder.as_mut(), stats);
         let out = match core.step(time_s, &inbound) {
             Ok(out) => out,
             Err(error) => break Err(BridgeError::of_step(error)),
         };
-        send(
-            &out,
-            &output,
-            mqtt.as_ref(),
-            recorder.as_mut(),
-            stats,
-            &mut send_log,
-        )
-        .await;
+        io.log_events(&out.events, StdInstant::now());
+        io.send(&out, out.unix_ms * 1000, recorder.as_mut(), stats, |_| {})
+            .await;
         stats.vehicles_last_step = out.frames.len();
-        if let Some(r) = recorder.as_mut() {
-            r.tick(out.unix_ms * 1000);
-        }
         if out.time_s >= next_progress_s {
             next_progress_s += PROGRESS_EVERY_S;
             tracing::info!(
@@ -426,16 +202,6 @@ async fn run_until_stopped(
     stats.sim_time_s = core.simulator().time_s();
     stats.steps = core.counters().steps;
     stats.core = *core.counters();
-    if let Some(input) = &input {
-        input.task.abort();
-        let c = input.counters.lock().map(|c| *c).unwrap_or_default();
-        stats.received.udp_datagrams = c.received;
-        stats.received.udp_frames = c.frames;
-        stats.dropped.stranger = c.stranger;
-        stats.dropped.oversize = c.oversize;
-        stats.dropped.undecodable = c.undecodable;
-        stats.dropped.inbound_overflow = input.queue.dropped();
-    }
     stats.received.car_bsms_applied = stats.core.car_bsms_applied;
     stats.cars_now = core.car_count();
     stats.dropped.undecodable += stats.core.inbound_undecodable;
@@ -444,86 +210,13 @@ async fn run_until_stopped(
     stats.dropped.outside_area = stats.core.inbound_outside_area;
     stats.dropped.car_limit = stats.core.inbound_car_limit;
     stats.dropped.rejected = stats.core.inbound_rejected;
-    if let Some(m) = &mqtt {
-        let c = m.link.counters();
-        stats.mqtt = Some(MqttStats {
-            connects: c.connects,
-            disconnects: c.disconnects,
-            published: c.published,
-            dropped_disconnected: c.dropped_disconnected,
-            dropped_full: c.dropped_full,
-            dropped_stale: c.dropped_stale,
-        });
-        stats.dropped.inbound_overflow += c.dropped_incoming;
-    }
+    io.finish(stats);
     if let Some(r) = recorder {
         stats.recorded = Some(r.written());
         r.finish()?;
     }
     stats.stopped_by = ended?;
     Ok(())
-}
-
-/// Sends one step's BSMs on every transport, recording each.
-async fn send(
-    out: &StepOutput,
-    udp: &UdpOutput,
-    mqtt: Option<&MqttSide>,
-    mut recorder: Option<&mut Recorder>,
-    stats: &mut BridgeStats,
-    log: &mut LogLimiter,
-) {
-    let now_us = out.unix_ms * 1000;
-    for (to, framing) in &udp.obus {
-        let Some(tx) = udp.socket_for(to) else {
-            continue;
-        };
-        let local = tx
-            .local_addr()
-            .unwrap_or(SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0)));
-        let mut sent = 0u64;
-        for f in &out.frames {
-            let datagram = match framing {
-                Framing::Raw => std::borrow::Cow::Borrowed(&f.frame[..]),
-                Framing::Ifm => std::borrow::Cow::Owned(tx.datagram(&f.frame, *framing)),
-            };
-            match tx.send_datagram(*to, &datagram).await {
-                Ok(()) => {
-                    sent += 1;
-                    if let Some(r) = recorder.as_deref_mut() {
-                        r.write(
-                            &Record::tx(now_us, Transport::Udp, local, *to, datagram.into_owned()),
-                            now_us,
-                        );
-                    }
-                }
-                Err(error) => {
-                    stats.sent.udp_errors += 1;
-                    if let Some(held) = log.allow(StdInstant::now()) {
-                        tracing::warn!(%to, %error, held_back = held, "UDP send failed");
-                    }
-                }
-            }
-        }
-        *stats.sent.udp.entry(to.to_string()).or_insert(0) += sent;
-    }
-    if let Some(m) = mqtt {
-        let local = SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0));
-        for f in &out.frames {
-            let topic = topics::virtual_bsm(&m.prefix, f.temporary_id);
-            // Recorded with its topic, so a replay publishes it there again.
-            let record = recorder.is_some().then(|| {
-                Record::tx(now_us, Transport::Mqtt, local, m.broker, f.frame.clone())
-                    .with_topic(topic.clone())
-            });
-            if m.link.publish(topic, f.frame.clone()) {
-                stats.sent.mqtt += 1;
-                if let (Some(r), Some(record)) = (recorder.as_deref_mut(), record) {
-                    r.write(&record, now_us);
-                }
-            }
-        }
-    }
 }
 
 /// Writes the counters as pretty JSON.

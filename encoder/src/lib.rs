@@ -8,6 +8,7 @@
 //! - [`frames`]: every BSM in a buffer, bare or in 1609.2 / WSMP envelopes;
 //!   [`messages`]: the same, with the frames of other messages (MAP, SPaT,
 //!   TIM...) by message id.
+//! - [`ifm`]: the RSU 4.1 Immediate Forward text envelope (build and parse).
 //!
 //! UPER is written through the project's own ASN.1 (`asn/j2735-bsm.asn`),
 //! compiled by asn1rs at build time. It is read by hand, from X.691 against
@@ -26,6 +27,7 @@ mod frame;
 mod generated;
 mod hex_bytes;
 mod ieee1609;
+pub mod ifm;
 pub mod raw;
 mod sec_mark;
 mod uper;

@@ -7,7 +7,8 @@
 //! - [`Record`]: one captured datagram with its time, direction, transport
 //!   and addresses.
 //! - Writers: [`PcapngWriter`] (Ethernet/IPv4/UDP packets synthesised around
-//!   each datagram) and [`JsonLinesWriter`].
+//!   each datagram) and [`JsonLinesWriter`]; [`RecordingWriter`]: either,
+//!   chosen from the output path's extension.
 //! - Readers: [`read_from`] (streaming, bounded memory) and [`read`] over
 //!   pcap, pcapng, our JSON lines, the USDOT ODE's JSON, hex-per-line text,
 //!   the ODE `bsmTx` / `rxMsg` binary logs and raw binary frames;
@@ -15,7 +16,8 @@
 //!   streams ODE logs (every layout since 2017, gzip or not) with their own
 //!   time, position and security result code.
 //! - [`frames_of`]: the J2735 frames inside a record.
-//! - [`pacing`]: replay scheduling; [`ifm`]: RSU 4.1 Immediate Forward text.
+//! - [`pacing`]: replay scheduling. [`ifm`]: the RSU 4.1 Immediate Forward
+//!   text, which lives with the codec's envelopes (`j2735::ifm`).
 
 #![warn(missing_docs)]
 
@@ -23,7 +25,6 @@ mod detect;
 mod error;
 mod flush;
 mod hex_lines;
-pub mod ifm;
 mod json_lines;
 mod line_reader;
 mod link;
@@ -46,6 +47,9 @@ mod raw_frames;
 mod record;
 mod stream;
 mod synth;
+mod writer;
+
+pub use j2735::ifm;
 
 pub use detect::{detect, gunzipped, read, read_from, sniff, Format, Records, DETECT_PREFIX};
 pub use error::ReadError;
@@ -55,3 +59,4 @@ pub use ode::{bsm_tx_record, rx_msg_record};
 pub use packets::Skipped;
 pub use pcapng_write::PcapngWriter;
 pub use record::{frames_of, Direction, Record, Transport, MQTT_PORT};
+pub use writer::{RecordingKind, RecordingWriter};

@@ -33,7 +33,7 @@ mod trip;
 use anyhow::Context;
 use config::BenchConfig;
 use indicatif::{ProgressBar, ProgressStyle};
-use recordings::{FlushPolicy, PcapngWriter};
+use recordings::FlushPolicy;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use transport::{EmbeddedBroker, MqttUrl};
@@ -142,10 +142,8 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
     scenario.warmup_s = config.warmup_s;
 
     let recording = args.out.join("recording.pcapng");
-    let file = std::fs::File::create(&recording)
-        .with_context(|| format!("creating {}", recording.display()))?;
-    let mut recorder = PcapngWriter::new(file, FlushPolicy::Interval { max_us: 1_000_000 })
-        .context("writing the recording")?;
+    let mut recorder =
+        bridge::Recorder::create_with(&recording, FlushPolicy::Interval { max_us: 1_000_000 })?;
 
     let mut outcomes = Vec::new();
     for driver in [car::CarDriver::Baseline, car::CarDriver::Optimal] {
@@ -175,6 +173,9 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
         bar.finish_and_clear();
         outcomes.push(outcome);
     }
+    // The bridge's recorder goes on past a failed write; the bench's
+    // report must not.
+    anyhow::ensure!(!recorder.failed(), "writing the recording failed");
     recorder.finish().context("finishing the recording")?;
     let (baseline, optimal) = (&outcomes[0], &outcomes[1]);
     let summary = summary::build(&broker_text, args.realtime, baseline, optimal);

@@ -13,9 +13,11 @@ use super::latency::HopLatency;
 use super::route::car_route;
 use super::trip::{SpanFigures, TripMeter};
 use anyhow::Context;
-use bridge::{BridgeCore, CoreConfig, CoreCounters, LocalOrigin, SimClock, Wgs84};
+use bridge::{
+    BridgeCore, BridgeIo, BridgeStats, CoreConfig, CoreCounters, LocalOrigin, SimClock, Wgs84,
+};
 use indicatif::ProgressBar;
-use recordings::{PcapngWriter, Record, Transport};
+use recordings::{Record, Transport};
 use sim_adapter::energy::EnergyModel;
 use sim_adapter::{Corridor, Mode, RunConfig, Scenario, SimReport, Simulator, SpeedTraces};
 use std::collections::HashMap;
@@ -25,7 +27,7 @@ use transport::{topics, MqttLink, MqttOptions, MqttUrl};
 use vehicle::geodesy::GeoOrigin;
 
 /// Where the run's frames are recorded.
-pub type Recorder = PcapngWriter<std::fs::File>;
+pub type Recorder = bridge::Recorder;
 
 /// Messages per hop.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -192,7 +194,6 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     )
     .await
     .context("connecting the bridge to the broker")?;
-    let mut bridge_rx = bridge_link;
     let mut car_link = MqttLink::connect_with(
         input.broker,
         &format!("vrbridge-bench-car-{tag}"),
@@ -210,6 +211,9 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     let bridge_addr = SocketAddr::from(BRIDGE_ADDR);
     let car_addr = SocketAddr::from(CAR_ADDR);
     let car_topic = topics::ego_bsm(prefix, car.temporary_id());
+    // The bridge's I/O step, as `vrbridge bridge` runs it, over MQTT only.
+    let mut bridge_io = BridgeIo::mqtt_only(bridge_link, prefix, bridge_addr, input.broker_addr);
+    let mut bridge_stats = BridgeStats::default();
 
     let mut latency = RunLatency::default();
     let mut virtual_hop = HopCounts::default();
@@ -236,31 +240,24 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         latency
             .bridge_step
             .record_us(step_started.elapsed().as_micros() as u64);
+        bridge_io.log_events(&out.events, Instant::now());
 
         // Bridge → car.
         let published_at = Instant::now();
         let mut expected = 0usize;
-        for f in out.frames {
-            let topic = topics::virtual_bsm(prefix, f.temporary_id);
-            input
-                .recorder
-                .write(
-                    &Record::tx(
-                        crate::wall_clock::unix_us(),
-                        Transport::Mqtt,
-                        bridge_addr,
-                        input.broker_addr,
-                        f.frame.clone(),
-                    ),
-                    crate::wall_clock::unix_us(),
-                )
-                .context("writing the recording")?;
-            if bridge_rx.publish(topic, f.frame.clone()) {
-                virtual_hop.sent += 1;
-                expected += 1;
-                pending.insert(f.frame, Instant::now());
-            }
-        }
+        bridge_io
+            .send(
+                &out,
+                crate::wall_clock::unix_us(),
+                Some(&mut *input.recorder),
+                &mut bridge_stats,
+                |frame| {
+                    virtual_hop.sent += 1;
+                    expected += 1;
+                    pending.insert(frame.to_vec(), Instant::now());
+                },
+            )
+            .await;
         let car_now_ms = core.clock().unix_ms_of(t_next);
         let deadline = tokio::time::Instant::now() + hop_timeout;
         let mut got = 0usize;
@@ -299,23 +296,23 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
             // the bridge takes it out after its timeout.
             if !car.finished() {
                 if let Some(frame) = car.own_frame(report_ms) {
-                    input
-                        .recorder
-                        .write(
-                            &Record::tx(
-                                crate::wall_clock::unix_us(),
-                                Transport::Mqtt,
-                                car_addr,
-                                input.broker_addr,
-                                frame.clone(),
-                            ),
+                    input.recorder.write(
+                        &Record::tx(
                             crate::wall_clock::unix_us(),
-                        )
-                        .context("writing the recording")?;
+                            Transport::Mqtt,
+                            car_addr,
+                            input.broker_addr,
+                            frame.clone(),
+                        ),
+                        crate::wall_clock::unix_us(),
+                    );
                     let sent_at = Instant::now();
                     if car_link.publish(car_topic.clone(), frame.clone()) {
                         ego_hop.sent += 1;
                         let deadline = tokio::time::Instant::now() + hop_timeout;
+                        let bridge_rx = bridge_io
+                            .mqtt_link_mut()
+                            .context("the bench's bridge has its MQTT link")?;
                         while let Ok(Some((_topic, payload))) =
                             tokio::time::timeout_at(deadline, bridge_rx.recv()).await
                         {
@@ -345,10 +342,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     while let Ok(Some(_)) = tokio::time::timeout_at(drain_until, car_link.recv()).await {
         virtual_hop.late += 1;
     }
-    input
-        .recorder
-        .tick(crate::wall_clock::unix_us())
-        .context("writing the recording")?;
+    input.recorder.tick(crate::wall_clock::unix_us());
 
     let sim = core.simulator();
     Ok(RunOutcome {

@@ -198,7 +198,7 @@ pub fn frames_in(datagram: &[u8]) -> Vec<Vec<u8>> {
     if datagram.starts_with(b"Version=") {
         return std::str::from_utf8(datagram)
             .ok()
-            .and_then(recordings::ifm::payload_of)
+            .and_then(j2735::ifm::payload_of)
             .map(|payload| frames_in(&payload))
             .unwrap_or_default();
     }

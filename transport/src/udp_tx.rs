@@ -1,7 +1,7 @@
 //! Sending frames to an OBU/RSU over UDP, one datagram per frame.
 
 use crate::framing::Framing;
-use recordings::ifm::{immediate_forward, IfmSettings};
+use j2735::ifm::{immediate_forward, IfmSettings};
 use std::net::SocketAddr;
 use tokio::net::UdpSocket;
 

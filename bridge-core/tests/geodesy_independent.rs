@@ -3,7 +3,7 @@
 //! closed-form ECEF conversion (Bowring) for an origin above it. The error
 //! must stay below 1 cm within 5 km of the origin.
 
-use bridge::{LocalOrigin, Wgs84};
+use bridge_core::{LocalOrigin, Wgs84};
 
 const A: f64 = 6_378_137.0;
 const F: f64 = 1.0 / 298.257_223_563;

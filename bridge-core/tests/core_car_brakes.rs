@@ -2,7 +2,7 @@
 //! human drivers behind the car brake when the car brakes, and do not in
 //! the same run without the car.
 
-use bridge::{BridgeCore, CoreConfig, LocalOrigin, SimClock, Wgs84};
+use bridge_core::{BridgeCore, CoreConfig, LocalOrigin, SimClock, Wgs84};
 use sim_adapter::{Corridor, Driver, Mode, RunConfig, Scenario, Simulator};
 
 const EPOCH_MS: i64 = 1_704_067_200_000;

@@ -1,42 +1,9 @@
-//! What the bridge has done: the core's counters, and the whole run's
-//! statistics that `--stats-json` writes at exit.
+//! The whole run's statistics that `--stats-json` writes at exit, the
+//! core's counters among them.
 
+use bridge_core::CoreCounters;
 use serde::Serialize;
 use std::collections::BTreeMap;
-
-/// Counters of the pure core.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-pub struct CoreCounters {
-    /// Steps run.
-    pub steps: u64,
-    /// BSMs built and encoded.
-    pub bsms_built: u64,
-    /// BSMs that did not encode (a bug if ever non-zero).
-    pub encode_errors: u64,
-    /// BSMs whose VR tag had a value clamped to fit.
-    pub vr_clamps: u64,
-    /// Frames received from the car(s) and looked at.
-    pub inbound_frames: u64,
-    /// Received frames that were no BSM we could decode.
-    pub inbound_undecodable: u64,
-    /// Received BSMs with a TemporaryID in the virtual vehicles' reserved
-    /// range (our own echoes, or another bridge's).
-    pub inbound_own_echo: u64,
-    /// Of those, the ones with an id this bridge never assigned.
-    pub inbound_unassigned_virtual: u64,
-    /// Received car BSMs placed outside the simulated area plus its margin.
-    pub inbound_outside_area: u64,
-    /// Received BSMs of new cars while `bsm.max_cars` were in the simulation.
-    pub inbound_car_limit: u64,
-    /// Received BSMs the simulator could not take.
-    pub inbound_rejected: u64,
-    /// Received BSMs that drove a car.
-    pub car_bsms_applied: u64,
-    /// Cars that appeared.
-    pub cars_joined: u64,
-    /// Cars taken out after going silent.
-    pub cars_left: u64,
-}
 
 /// Frames sent, per transport.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]

@@ -1,18 +1,18 @@
 //! The bridge loop's pure core: given a time and the frames received from
 //! the car since the last step, it drives the car's vehicle in the
 //! simulator, advances it, and turns every virtual vehicle into an encoded
-//! BSM. No I/O, no clock: the shell does both.
+//! BSM. No I/O, no clock, no log: the shell does all three, the log from
+//! the [`CoreEvent`]s each step hands out.
 
 use crate::bsm_builder::BsmBuilder;
-use crate::car_intake::{car_state, external_id, hex_id};
+use crate::car_intake::{car_state, external_id};
 use crate::counters::CoreCounters;
+use crate::event::CoreEvent;
 use crate::geodesy::LocalOrigin;
 use crate::sim_area::SimArea;
 use crate::sim_clock::SimClock;
 use sim_adapter::{SimError, Simulator, Snapshot};
 use std::collections::HashMap;
-use std::time::Instant;
-use transport::LogLimiter;
 
 /// Settings of the core.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +66,9 @@ pub struct StepOutput {
     pub unix_ms: i64,
     /// One BSM per virtual vehicle.
     pub frames: Vec<OutFrame>,
+    /// What happened since the last step, in order: cars joining and
+    /// leaving, frames dropped, BSMs that did not encode.
+    pub events: Vec<CoreEvent>,
 }
 
 /// What became of one received frame.
@@ -98,11 +101,8 @@ pub struct BridgeCore<S> {
     cars: HashMap<[u8; 4], f64>,
     counters: CoreCounters,
     area: SimArea,
-    log: LogLimiter,
-    /// Cars joining and leaving: a flood of TemporaryIDs must not flood the log.
-    cars_log: LogLimiter,
-    admission_log: LogLimiter,
-    echo_log: LogLimiter,
+    /// Events since the last step handed them out.
+    events: Vec<CoreEvent>,
 }
 
 impl<S: Simulator> BridgeCore<S> {
@@ -118,10 +118,7 @@ impl<S: Simulator> BridgeCore<S> {
             counters: CoreCounters::default(),
             area: config.area,
             config,
-            log: LogLimiter::default(),
-            cars_log: LogLimiter::default(),
-            admission_log: LogLimiter::default(),
-            echo_log: LogLimiter::default(),
+            events: Vec::new(),
         }
     }
 
@@ -155,9 +152,16 @@ impl<S: Simulator> BridgeCore<S> {
         self.cars.len()
     }
 
+    /// The events since the last step (or the last call), taken out: what
+    /// [`BridgeCore::take_in`] and [`BridgeCore::frames_of`] saw when called
+    /// on their own. [`BridgeCore::step`] hands them out in its output.
+    pub fn take_events(&mut self) -> Vec<CoreEvent> {
+        std::mem::take(&mut self.events)
+    }
+
     /// One step at simulation time `time_s`: the received frames drive the
     /// car(s), cars gone silent are taken out, the simulator advances, and
-    /// every virtual vehicle's BSM comes out.
+    /// every virtual vehicle's BSM comes out, with the events on the way.
     pub fn step(&mut self, time_s: f64, inbound: &[Vec<u8>]) -> Result<StepOutput, SimError> {
         let now_s = self.sim.time_s();
         for frame in inbound {
@@ -171,6 +175,7 @@ impl<S: Simulator> BridgeCore<S> {
             time_s: snapshot.time_s,
             unix_ms: self.clock.unix_ms_of(snapshot.time_s),
             frames,
+            events: self.take_events(),
         })
     }
 
@@ -181,9 +186,9 @@ impl<S: Simulator> BridgeCore<S> {
             Ok(bsm) => bsm,
             Err(error) => {
                 self.counters.inbound_undecodable += 1;
-                if let Some(held) = self.log.allow(Instant::now()) {
-                    tracing::warn!(%error, held_back = held, "dropped a received frame");
-                }
+                self.events.push(CoreEvent::Undecodable {
+                    error: error.to_string(),
+                });
                 return Intake::Undecodable;
             }
         };
@@ -194,15 +199,7 @@ impl<S: Simulator> BridgeCore<S> {
                 // Not one of ours: another bridge's virtual vehicle, or a car
                 // configured into the reserved range, which never joins.
                 self.counters.inbound_unassigned_virtual += 1;
-                if let Some(held) = self.echo_log.allow(Instant::now()) {
-                    tracing::warn!(
-                        id = %hex_id(id),
-                        reserved = %j2735::virtual_id_range_text(),
-                        held_back = held,
-                        "dropped a BSM whose TemporaryID is in the virtual vehicles' reserved \
-                         range but was never assigned here (a car configured into it?)"
-                    );
-                }
+                self.events.push(CoreEvent::UnassignedVirtual { id });
             }
             return Intake::OwnEcho;
         }
@@ -214,30 +211,23 @@ impl<S: Simulator> BridgeCore<S> {
         if let sim_adapter::ExternalPosition::Xy { x_m, y_m } = state.position {
             if !self.area.contains(x_m, y_m, self.config.car_area_margin_m) {
                 self.counters.inbound_outside_area += 1;
-                if let Some(held) = self.admission_log.allow(Instant::now()) {
-                    tracing::warn!(
-                        car = %hex_id(id),
-                        x_m, y_m,
-                        area_m = ?self.area.bounds_m(),
-                        margin_m = self.config.car_area_margin_m,
-                        held_back = held,
-                        "dropped a car BSM placed outside the simulated area"
-                    );
-                }
+                self.events.push(CoreEvent::OutsideArea {
+                    car: id,
+                    x_m,
+                    y_m,
+                    area_m: self.area.bounds_m(),
+                    margin_m: self.config.car_area_margin_m,
+                });
                 return Intake::OutsideArea;
             }
         }
         let known = self.cars.contains_key(&id);
         if !known && self.cars.len() >= self.config.max_cars {
             self.counters.inbound_car_limit += 1;
-            if let Some(held) = self.admission_log.allow(Instant::now()) {
-                tracing::warn!(
-                    car = %hex_id(id),
-                    max_cars = self.config.max_cars,
-                    held_back = held,
-                    "dropped a BSM of a new car: bsm.max_cars cars are in the simulation"
-                );
-            }
+            self.events.push(CoreEvent::CarLimit {
+                car: id,
+                max_cars: self.config.max_cars,
+            });
             return Intake::CarLimit;
         }
         let applied = self
@@ -250,9 +240,7 @@ impl<S: Simulator> BridgeCore<S> {
                 self.cars.insert(id, now_s);
                 if !known {
                     self.counters.cars_joined += 1;
-                    if let Some(held) = self.cars_log.allow(Instant::now()) {
-                        tracing::info!(car = %hex_id(id), held_back = held, "car joined the simulation");
-                    }
+                    self.events.push(CoreEvent::CarJoined { car: id });
                 }
                 Intake::Applied(id)
             }
@@ -262,9 +250,7 @@ impl<S: Simulator> BridgeCore<S> {
 
     fn reject(&mut self, error: String) -> Intake {
         self.counters.inbound_rejected += 1;
-        if let Some(held) = self.log.allow(Instant::now()) {
-            tracing::warn!(%error, held_back = held, "car BSM not applied");
-        }
+        self.events.push(CoreEvent::Rejected { error });
         Intake::Rejected
     }
 
@@ -281,9 +267,7 @@ impl<S: Simulator> BridgeCore<S> {
             // The simulator may already have dropped it at the route's end.
             let _ = self.sim.remove_external(external_id(id));
             self.counters.cars_left += 1;
-            if let Some(held) = self.cars_log.allow(Instant::now()) {
-                tracing::info!(car = %hex_id(id), held_back = held, "car silent; taken out of the simulation");
-            }
+            self.events.push(CoreEvent::CarLeft { car: id });
         }
     }
 
@@ -303,9 +287,10 @@ impl<S: Simulator> BridgeCore<S> {
                 }),
                 Err(error) => {
                     self.counters.encode_errors += 1;
-                    if let Some(held) = self.log.allow(Instant::now()) {
-                        tracing::error!(%error, vehicle = state.id, held_back = held, "BSM did not encode");
-                    }
+                    self.events.push(CoreEvent::EncodeFailed {
+                        vehicle: state.id,
+                        error: error.to_string(),
+                    });
                 }
             }
         }

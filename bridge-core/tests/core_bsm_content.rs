@@ -1,7 +1,7 @@
 //! What the core puts into each BSM, and what it does with the car's, over
 //! a scripted simulator.
 
-use bridge::{BridgeCore, CoreConfig, Intake, LocalOrigin, SimClock, Wgs84};
+use bridge_core::{BridgeCore, CoreConfig, Intake, LocalOrigin, SimClock, Wgs84};
 use sim_adapter::{
     Driver, ExternalPosition, ExternalState, SimError, Simulator, Snapshot, VehicleId,
     VehicleState, ZoneStatus,

@@ -1,0 +1,38 @@
+//! The bridge's thinking part (ARCHITECTURE.md): no I/O, no clock, no log.
+//!
+//! Each step the core drives the car's vehicle in the simulator from the
+//! BSMs received since the last step, advances the simulator to the time it
+//! is handed, and turns every virtual vehicle into an encoded BSM. What
+//! happened on the way (cars joining and leaving, frames dropped) comes out
+//! as [`CoreEvent`]s for the shell to log, and is counted in
+//! [`CoreCounters`].
+//!
+//! - [`BridgeCore`]: the step (time in, frames and events out).
+//! - [`BsmBuilder`]: a vehicle's state → its BSM, the VR tag included. The
+//!   VR packing puts the tag in elevation and size, so a virtual vehicle's
+//!   physical length and width are **not** sent.
+//! - [`LocalOrigin`]: local east-north metres ↔ WGS84.
+//! - [`SimClock`]: simulation time ↔ UTC through the run's epoch.
+//! - [`SimArea`]: where virtual vehicles have been; cars are taken in near it.
+//! - [`sumo_grid`]: SUMO's network projection calibrated onto the tangent plane.
+
+#![warn(missing_docs)]
+
+mod bsm_builder;
+mod car_intake;
+mod core;
+mod counters;
+mod event;
+pub mod geodesy;
+mod sim_area;
+mod sim_clock;
+pub mod sumo_grid;
+
+pub use bsm_builder::{temporary_id, vr_tag_of, BsmBuilder};
+pub use car_intake::{car_state, external_id, hex_id, IntakeError};
+pub use core::{BridgeCore, CoreConfig, Intake, OutFrame, StepOutput};
+pub use counters::CoreCounters;
+pub use event::CoreEvent;
+pub use geodesy::{LocalOrigin, Wgs84};
+pub use sim_area::SimArea;
+pub use sim_clock::SimClock;

@@ -1,0 +1,426 @@
+//! The bridge's one I/O step around the core, shared by `vrbridge bridge`
+//! and the bench: drain the UDP and MQTT inboxes into the core's input,
+//! send the step's frames on every transport, record what goes in and out,
+//! and log the core's events at a limited rate.
+
+use crate::config::{BridgeConfig, MqttConfig};
+use crate::core_log::CoreLog;
+use crate::error::BridgeError;
+use crate::recorder::Recorder;
+use crate::stats::{BridgeStats, MqttStats};
+use bridge_core::{CoreEvent, StepOutput};
+use recordings::{Record, Transport};
+use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use transport::{
+    topics, EmbeddedBroker, Framing, Inbound, LatestQueue, LogLimiter, MqttLink, MqttUrl,
+    RxCounters, UdpRx, UdpTx,
+};
+
+/// Received datagrams waiting for the next step at most; newest win.
+const INBOUND_QUEUE: usize = 1024;
+
+/// Where a link stands in the recording when it has no address of its own.
+const UNSPECIFIED: SocketAddr = SocketAddr::new(std::net::IpAddr::V4(Ipv4Addr::UNSPECIFIED), 0);
+
+/// One received datagram with the frames found in it.
+struct RxItem {
+    from: SocketAddr,
+    local: SocketAddr,
+    raw: Vec<u8>,
+    frames: Vec<Vec<u8>>,
+}
+
+/// The UDP receiver running in its own task.
+struct UdpInput {
+    queue: Arc<LatestQueue<RxItem>>,
+    counters: Arc<Mutex<RxCounters>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+/// The MQTT side.
+struct MqttSide {
+    link: MqttLink,
+    prefix: String,
+    broker: SocketAddr,
+    /// The bridge's own address in the recording.
+    local: SocketAddr,
+    max_payload_bytes: usize,
+    // Kept alive for the run.
+    _embedded: Option<EmbeddedBroker>,
+}
+
+/// Where the virtual vehicles' BSMs go over UDP.
+#[derive(Default)]
+struct UdpOutput {
+    v4: Option<UdpTx>,
+    v6: Option<UdpTx>,
+    obus: Vec<(SocketAddr, Framing)>,
+}
+
+impl UdpOutput {
+    fn socket_for(&self, to: &SocketAddr) -> Option<&UdpTx> {
+        if to.is_ipv4() {
+            self.v4.as_ref()
+        } else {
+            self.v6.as_ref()
+        }
+    }
+}
+
+/// The bridge's transports: what one step reads and writes besides the
+/// core. The recording is the caller's (the bench's holds the car's frames
+/// too) and handed to each call.
+pub struct BridgeIo {
+    udp_out: UdpOutput,
+    udp_in: Option<UdpInput>,
+    mqtt: Option<MqttSide>,
+    /// Received datagrams / messages taken in per step at most.
+    intake_per_step: usize,
+    send_log: LogLimiter,
+    core_log: CoreLog,
+}
+
+impl std::fmt::Debug for BridgeIo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BridgeIo")
+            .field("obus", &self.udp_out.obus)
+            .field("udp_in", &self.udp_in.is_some())
+            .field("mqtt", &self.mqtt.is_some())
+            .finish()
+    }
+}
+
+impl BridgeIo {
+    /// Opens every transport `config` names.
+    pub async fn open(config: &BridgeConfig) -> Result<BridgeIo, BridgeError> {
+        let udp_out = open_udp_output(config).await?;
+        let udp_in = open_udp_input(config).await?;
+        let max_payload = config
+            .listen
+            .as_ref()
+            .map_or(2048, |l| l.max_datagram_bytes);
+        let intake_per_step = config
+            .listen
+            .as_ref()
+            .map_or(64, |l| l.max_datagrams_per_step);
+        let mqtt = match &config.mqtt {
+            Some(m) => Some(open_mqtt(m, max_payload).await?),
+            None => None,
+        };
+        if udp_out.obus.is_empty() && mqtt.is_none() {
+            tracing::warn!("no transport configured: BSMs are built but sent nowhere");
+        }
+        Ok(BridgeIo {
+            udp_out,
+            udp_in,
+            mqtt,
+            intake_per_step,
+            send_log: LogLimiter::default(),
+            core_log: CoreLog::default(),
+        })
+    }
+
+    /// MQTT only, on a link already connected (subscribed to the cars'
+    /// topics): the bench's bridge. `local` and `broker` are the addresses
+    /// its records carry.
+    pub fn mqtt_only(
+        link: MqttLink,
+        prefix: &str,
+        local: SocketAddr,
+        broker: SocketAddr,
+    ) -> BridgeIo {
+        BridgeIo {
+            udp_out: UdpOutput::default(),
+            udp_in: None,
+            mqtt: Some(MqttSide {
+                link,
+                prefix: prefix.to_string(),
+                broker,
+                local,
+                max_payload_bytes: usize::MAX,
+                _embedded: None,
+            }),
+            intake_per_step: usize::MAX,
+            send_log: LogLimiter::default(),
+            core_log: CoreLog::default(),
+        }
+    }
+
+    /// The OBUs the BSMs go to over UDP.
+    pub fn obus(&self) -> impl Iterator<Item = SocketAddr> + '_ {
+        self.udp_out.obus.iter().map(|(to, _)| *to)
+    }
+
+    /// The MQTT link, for a shell that waits on it (the bench).
+    pub fn mqtt_link_mut(&mut self) -> Option<&mut MqttLink> {
+        self.mqtt.as_mut().map(|m| &mut m.link)
+    }
+
+    /// Drains the inboxes: a bounded intake per step, the newest first to
+    /// go in, so a flood of datagrams costs the step a fixed amount at most.
+    /// Each datagram / message is recorded at `now_us` (its arrival, as near
+    /// as the shell knows it); the frames found come back for the core.
+    pub fn take_inbound(
+        &mut self,
+        now_us: i64,
+        mut recorder: Option<&mut Recorder>,
+        stats: &mut BridgeStats,
+    ) -> Vec<Vec<u8>> {
+        let mut inbound: Vec<Vec<u8>> = Vec::new();
+        if let Some(input) = &self.udp_in {
+            let (items, dropped) = input.queue.take_newest(self.intake_per_step);
+            stats.dropped.intake_overflow += dropped as u64;
+            for item in items {
+                if let Some(r) = recorder.as_deref_mut() {
+                    r.write(
+                        &Record::rx(now_us, Transport::Udp, item.local, item.from, item.raw),
+                        now_us,
+                    );
+                }
+                inbound.extend(item.frames);
+            }
+        }
+        if let Some(m) = self.mqtt.as_mut() {
+            let (messages, dropped) = m.link.take_newest(self.intake_per_step);
+            stats.dropped.intake_overflow += dropped as u64;
+            stats.received.mqtt_messages += dropped as u64;
+            for (topic, payload) in messages {
+                stats.received.mqtt_messages += 1;
+                if let Some(r) = recorder.as_deref_mut() {
+                    r.write(
+                        &Record::rx(
+                            now_us,
+                            Transport::Mqtt,
+                            UNSPECIFIED,
+                            m.broker,
+                            payload.clone(),
+                        )
+                        .with_topic(topic),
+                        now_us,
+                    );
+                }
+                if payload.len() > m.max_payload_bytes {
+                    stats.dropped.mqtt_oversize += 1;
+                    continue;
+                }
+                inbound.push(payload);
+            }
+        }
+        inbound
+    }
+
+    /// Logs the step's core events at a limited rate, seen at `now`.
+    pub fn log_events(&mut self, events: &[CoreEvent], now: Instant) {
+        self.core_log.log(events, now);
+    }
+
+    /// Sends one step's BSMs on every transport, recording each sent one
+    /// stamped `now_us`, and lets the recording flush. `on_published` is
+    /// called with each frame the MQTT link took, when it took it.
+    pub async fn send(
+        &mut self,
+        out: &StepOutput,
+        now_us: i64,
+        mut recorder: Option<&mut Recorder>,
+        stats: &mut BridgeStats,
+        mut on_published: impl FnMut(&[u8]),
+    ) {
+        let udp = &self.udp_out;
+        for (to, framing) in &udp.obus {
+            let Some(tx) = udp.socket_for(to) else {
+                continue;
+            };
+            let local = tx.local_addr().unwrap_or(UNSPECIFIED);
+            let mut sent = 0u64;
+            for f in &out.frames {
+                let datagram = match framing {
+                    Framing::Raw => std::borrow::Cow::Borrowed(&f.frame[..]),
+                    Framing::Ifm => std::borrow::Cow::Owned(tx.datagram(&f.frame, *framing)),
+                };
+                match tx.send_datagram(*to, &datagram).await {
+                    Ok(()) => {
+                        sent += 1;
+                        if let Some(r) = recorder.as_deref_mut() {
+                            r.write(
+                                &Record::tx(
+                                    now_us,
+                                    Transport::Udp,
+                                    local,
+                                    *to,
+                                    datagram.into_owned(),
+                                ),
+                                now_us,
+                            );
+                        }
+                    }
+                    Err(error) => {
+                        stats.sent.udp_errors += 1;
+                        if let Some(held) = self.send_log.allow(Instant::now()) {
+                            tracing::warn!(%to, %error, held_back = held, "UDP send failed");
+                        }
+                    }
+                }
+            }
+            *stats.sent.udp.entry(to.to_string()).or_insert(0) += sent;
+        }
+        if let Some(m) = &self.mqtt {
+            for f in &out.frames {
+                let topic = topics::virtual_bsm(&m.prefix, f.temporary_id);
+                // Recorded with its topic, so a replay publishes it there again.
+                let record = recorder.is_some().then(|| {
+                    Record::tx(now_us, Transport::Mqtt, m.local, m.broker, f.frame.clone())
+                        .with_topic(topic.clone())
+                });
+                if m.link.publish(topic, f.frame.clone()) {
+                    on_published(&f.frame);
+                    stats.sent.mqtt += 1;
+                    if let (Some(r), Some(record)) = (recorder.as_deref_mut(), record) {
+                        r.write(&record, now_us);
+                    }
+                }
+            }
+        }
+        if let Some(r) = recorder {
+            r.tick(now_us);
+        }
+    }
+
+    /// Closes the transports, adding their counters to `stats`.
+    pub fn finish(self, stats: &mut BridgeStats) {
+        if let Some(input) = &self.udp_in {
+            input.task.abort();
+            let c = input.counters.lock().map(|c| *c).unwrap_or_default();
+            stats.received.udp_datagrams = c.received;
+            stats.received.udp_frames = c.frames;
+            stats.dropped.stranger = c.stranger;
+            stats.dropped.oversize = c.oversize;
+            stats.dropped.undecodable += c.undecodable;
+            stats.dropped.inbound_overflow = input.queue.dropped();
+        }
+        if let Some(m) = &self.mqtt {
+            let c = m.link.counters();
+            stats.mqtt = Some(MqttStats {
+                connects: c.connects,
+                disconnects: c.disconnects,
+                published: c.published,
+                dropped_disconnected: c.dropped_disconnected,
+                dropped_full: c.dropped_full,
+                dropped_stale: c.dropped_stale,
+            });
+            stats.dropped.inbound_overflow += c.dropped_incoming;
+        }
+    }
+}
+
+async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError> {
+    let mut obus = Vec::new();
+    for obu in &config.obu {
+        let to = crate::config::parse_udp_url(&obu.to)?;
+        let framing = obu
+            .framing
+            .parse::<Framing>()
+            .map_err(|e| BridgeError::Config(e.to_string()))?;
+        obus.push((to, framing));
+    }
+    let ifm = j2735::ifm::IfmSettings {
+        message_type: "BSM".into(),
+        psid: config.ifm.psid.clone(),
+        priority: config.ifm.priority,
+        tx_mode: config.ifm.tx_mode.clone(),
+        tx_channel: config.ifm.tx_channel,
+    };
+    let bind = |local: SocketAddr| {
+        let ifm = ifm.clone();
+        async move {
+            UdpTx::bind(local)
+                .await
+                .map(|tx| tx.with_ifm_settings(ifm))
+                .map_err(BridgeError::io(format!("binding UDP sender {local}")))
+        }
+    };
+    let v4 = if obus.iter().any(|(a, _)| a.is_ipv4()) {
+        Some(bind(SocketAddr::from((Ipv4Addr::UNSPECIFIED, 0))).await?)
+    } else {
+        None
+    };
+    let v6 = if obus.iter().any(|(a, _)| a.is_ipv6()) {
+        Some(bind(SocketAddr::from((Ipv6Addr::UNSPECIFIED, 0))).await?)
+    } else {
+        None
+    };
+    for (to, framing) in &obus {
+        tracing::info!(%to, %framing, "sending virtual vehicles' BSMs over UDP");
+    }
+    Ok(UdpOutput { v4, v6, obus })
+}
+
+async fn open_udp_input(config: &BridgeConfig) -> Result<Option<UdpInput>, BridgeError> {
+    let Some(listen) = &config.listen else {
+        return Ok(None);
+    };
+    let addr = crate::config::parse_udp_url(&listen.addr)?;
+    let mut rx = UdpRx::bind(addr, listen.allow.clone(), listen.max_datagram_bytes)
+        .await
+        .map_err(BridgeError::io(format!("binding UDP listener {addr}")))?;
+    let local = rx
+        .local_addr()
+        .map_err(BridgeError::io("reading the listener's address"))?;
+    tracing::info!(%local, "listening for the car's BSMs over UDP");
+    let queue = Arc::new(LatestQueue::new(INBOUND_QUEUE));
+    let counters = Arc::new(Mutex::new(RxCounters::default()));
+    let (q, c) = (queue.clone(), counters.clone());
+    let task = tokio::spawn(async move {
+        loop {
+            let inbound = rx.recv().await;
+            if let Ok(mut shared) = c.lock() {
+                *shared = *rx.counters();
+            }
+            if let Inbound::Frames { from, frames, raw } = inbound {
+                q.push(RxItem {
+                    from,
+                    local,
+                    raw,
+                    frames,
+                });
+            }
+        }
+    });
+    Ok(Some(UdpInput {
+        queue,
+        counters,
+        task,
+    }))
+}
+
+async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide, BridgeError> {
+    let url: MqttUrl = m
+        .broker
+        .parse()
+        .map_err(|e: transport::TransportError| BridgeError::Config(e.to_string()))?;
+    let (url, embedded) = if url.is_embedded() {
+        let listen = crate::config::parse_udp_url(&m.embedded_listen)?;
+        let broker = EmbeddedBroker::start(listen)?;
+        tracing::info!(addr = %broker.addr(), "embedded MQTT broker started");
+        (MqttUrl::tcp(broker.addr()), Some(broker))
+    } else {
+        (url, None)
+    };
+    let link = MqttLink::connect(&url, &m.client_id, &[topics::ego_filter(&m.prefix)]).await?;
+    let broker = format!("{}:{}", url.host, url.port)
+        .parse()
+        .unwrap_or(SocketAddr::from((
+            Ipv4Addr::LOCALHOST,
+            recordings::MQTT_PORT,
+        )));
+    tracing::info!(broker = %url, prefix = %m.prefix, "MQTT: publishing virtual BSMs, subscribed to ego BSMs");
+    Ok(MqttSide {
+        link,
+        prefix: m.prefix.clone(),
+        broker,
+        local: UNSPECIFIED,
+        max_payload_bytes,
+        _embedded: embedded,
+    })
+}
