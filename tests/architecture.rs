@@ -14,10 +14,18 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("geodesy", &[]),
     ("sim_adapter", &["controller"]),
     ("recordings", &["j2735"]),
-    ("transport", &["j2735", "recordings"]),
+    ("transport", &["j2735"]),
+    ("bridge_core", &["j2735", "sim_adapter", "geodesy"]),
     (
         "bridge",
-        &["j2735", "sim_adapter", "recordings", "transport", "geodesy"],
+        &[
+            "bridge_core",
+            "j2735",
+            "sim_adapter",
+            "recordings",
+            "transport",
+            "geodesy",
+        ],
     ),
     (
         "vehicle",
@@ -32,6 +40,7 @@ const THINKING: &[&str] = &[
     "geodesy",
     "sim_adapter",
     "recordings",
+    "bridge_core",
 ];
 
 /// Crates that mean I/O or an async runtime.
@@ -53,6 +62,7 @@ const CLOCK_FREE: &[(&str, &[&str])] = &[
     ("geodesy/src", &[]),
     ("recordings/src", &[]),
     ("sim-adapter/src", &["sumo"]),
+    ("bridge-core/src", &[]),
     ("vehicle/src", &["shell"]),
 ];
 

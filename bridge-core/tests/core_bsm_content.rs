@@ -1,7 +1,7 @@
 //! What the core puts into each BSM, and what it does with the car's, over
 //! a scripted simulator.
 
-use bridge_core::{BridgeCore, CoreConfig, Intake, LocalOrigin, SimClock, Wgs84};
+use bridge_core::{BridgeCore, CoreConfig, CoreEvent, Intake, LocalOrigin, SimClock, Wgs84};
 use sim_adapter::{
     Driver, ExternalPosition, ExternalState, SimError, Simulator, Snapshot, VehicleId,
     VehicleState, ZoneStatus,
@@ -292,4 +292,69 @@ fn only_ids_never_assigned_here_count_as_unassigned_virtual() {
     assert_eq!(core.take_in(&other_bridge, now), Intake::OwnEcho);
     let c = core.counters();
     assert_eq!((c.inbound_own_echo, c.inbound_unassigned_virtual), (2, 1));
+}
+
+/// The core logs nothing: what it saw comes out of the step, in order, for
+/// the shell to log at its own rate.
+#[test]
+fn the_step_hands_out_what_it_saw_as_events() {
+    let mut core = core_with(CoreConfig {
+        max_cars: 1,
+        car_timeout_s: 2.0,
+        ..CoreConfig::default()
+    });
+    let out = core.step(1.0, &[]).unwrap();
+    assert_eq!(out.events, Vec::new());
+    let road = origin().to_wgs84(50.0, 0.0);
+    let pole = car_frame([0xC0, 0, 0, 9], 90.0, 0.0);
+    let first = car_frame([0xC0, 0, 0, 1], road.latitude_deg, road.longitude_deg);
+    let second = car_frame([0xC0, 0, 0, 2], road.latitude_deg, road.longitude_deg);
+    let stranger = car_frame([0x57, 0, 0, 1], road.latitude_deg, road.longitude_deg);
+    let inbound = vec![
+        vec![0xde, 0xad],
+        out.frames[0].frame.clone(),
+        stranger,
+        pole,
+        first.clone(),
+        second,
+        first,
+    ];
+    let out = core.step(2.0, &inbound).unwrap();
+    let kinds: Vec<String> = out
+        .events
+        .iter()
+        .map(|e| {
+            format!("{e:?}")
+                .split([' ', '{'])
+                .next()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            "Undecodable",
+            "UnassignedVirtual",
+            "OutsideArea",
+            "CarJoined",
+            "CarLimit"
+        ]
+    );
+    assert!(matches!(
+        out.events[4],
+        CoreEvent::CarLimit {
+            car: [0xC0, 0, 0, 2],
+            max_cars: 1
+        }
+    ));
+    // Handed out once: the next step starts afresh, and a car gone silent
+    // past its timeout is said to have left.
+    let out = core.step(5.0, &[]).unwrap();
+    assert_eq!(
+        out.events,
+        [CoreEvent::CarLeft {
+            car: [0xC0, 0, 0, 1]
+        }]
+    );
 }
