@@ -10,12 +10,12 @@
 use crate::replay::{mqtt_broker, parse_udp_url, stop_flag};
 use anyhow::{bail, Context};
 use recordings::{FlushPolicy, Record, RecordingWriter, Transport};
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
-use transport::MqttLink;
+use transport::{MqttLink, UdpRx};
 
 /// Longest sleep in the receive loop, µs: bounds how late `--duration` ends.
 const IDLE_WAKE_US: i64 = 50_000;
@@ -56,22 +56,23 @@ enum Event {
     Failed(usize, String),
 }
 
-/// Receives on `socket` until the writer is gone.
-fn receive_udp(index: usize, socket: UdpSocket, events: mpsc::Sender<Event>) {
-    let local = match socket.local_addr() {
+/// Receives on `rx` until the writer is gone.
+async fn receive_udp(index: usize, mut rx: UdpRx, events: mpsc::Sender<Event>) {
+    let local = match rx.local_addr() {
         Ok(a) => a,
         Err(e) => {
             let _ = events.send(Event::Failed(index, e.to_string()));
             return;
         }
     };
-    let mut buffer = vec![0u8; 65_536];
     loop {
-        let event = match socket.recv_from(&mut buffer) {
-            Ok((len, peer)) => {
+        let event = match rx.recv_datagram().await {
+            Ok((peer, datagram)) => {
                 let now = crate::wall_clock::unix_us();
-                let record = Record::rx(now, Transport::Udp, local, peer, buffer[..len].to_vec());
-                Event::Received(index, record)
+                Event::Received(
+                    index,
+                    Record::rx(now, Transport::Udp, local, peer, datagram),
+                )
             }
             // Errors a datagram socket reports for an earlier send, or a
             // signal: not the end of the source.
@@ -109,25 +110,31 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let mut sources = Vec::new();
     // Every socket is bound and the broker connected before the file is
     // made: a bad address or an unreachable broker is said at once.
+    // The receivers' runtime (the UDP sockets' and the MQTT link's tasks),
+    // kept until the end.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .context("starting the receivers' runtime")?;
     let mut sockets = Vec::new();
     for text in &args.listen {
         let listen = parse_udp_url(text)?;
-        let socket = UdpSocket::bind(listen).with_context(|| format!("binding {listen}"))?;
+        // Every datagram is kept whole, whatever it holds: any sender, the
+        // largest UDP payload.
+        let rx = runtime
+            .block_on(UdpRx::bind_recorder(listen))
+            .with_context(|| format!("binding {listen}"))?;
         sources.push(Source {
-            shown: format!("udp://{}", socket.local_addr()?),
+            shown: format!("udp://{}", rx.local_addr()?),
             count: 0,
         });
-        sockets.push(socket);
+        sockets.push(rx);
     }
     // Kept until the end: the broker and the link's tasks live as long.
     let mut mqtt = None;
     if let Some(text) = &args.mqtt {
         let (url, broker) = mqtt_broker(text, args.broker_port)?;
-        let runtime = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .context("starting the MQTT runtime")?;
         let client_id = format!("vrbridge-record-{}", std::process::id());
         let mut link = runtime
             .block_on(MqttLink::connect(&url, &client_id, &args.topic))
@@ -171,14 +178,10 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
                 }
             }
         });
-        mqtt = Some((runtime, broker, counters));
+        mqtt = Some((broker, counters));
     }
-    for (index, socket) in sockets.into_iter().enumerate() {
-        let events = events.clone();
-        std::thread::Builder::new()
-            .name(format!("record-udp-{index}"))
-            .spawn(move || receive_udp(index, socket, events))
-            .context("starting a receiving thread")?;
+    for (index, rx) in sockets.into_iter().enumerate() {
+        runtime.spawn(receive_udp(index, rx, events.clone()));
     }
     drop(events);
 
@@ -225,7 +228,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     }
     writer.finish()?;
     // Long enough for the counters' next copy.
-    let link_said = mqtt.as_ref().map(|(_, _, counters)| {
+    let link_said = mqtt.as_ref().map(|(_, counters)| {
         std::thread::sleep(Duration::from_millis(150));
         let c = counters.lock().map(|c| *c).unwrap_or_default();
         format!(
@@ -233,6 +236,8 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
             c.dropped_incoming, c.disconnects
         )
     });
+    // The link's tasks end before the broker they talk to.
+    drop(runtime);
     drop(mqtt);
     let per_source: Vec<String> = sources
         .iter()

@@ -8,15 +8,14 @@
 //! reported, counted, and the replay goes on.
 
 use anyhow::{bail, Context};
-use j2735::ifm::{immediate_forward, IfmSettings};
 use recordings::pacing::{Pacer, Window};
 use recordings::{read_from, sniff, Format, ReadError, Record};
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use transport::{topics, EmbeddedBroker, MqttLink, MqttUrl};
+use transport::{topics, EmbeddedBroker, MqttLink, MqttUrl, UdpTx};
 
 /// How each frame goes on the wire.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -25,6 +24,15 @@ pub enum Framing {
     Raw,
     /// RSU 4.1 Immediate Forward text (`Version=0.7 ... Payload=<HEX>`).
     Ifm,
+}
+
+impl From<Framing> for transport::Framing {
+    fn from(framing: Framing) -> transport::Framing {
+        match framing {
+            Framing::Raw => transport::Framing::Raw,
+            Framing::Ifm => transport::Framing::Ifm,
+        }
+    }
 }
 
 /// Whose frames to play, told by the BSM's TemporaryID.
@@ -270,13 +278,6 @@ pub fn parse_udp_url(url: &str) -> anyhow::Result<SocketAddr> {
         .with_context(|| format!("{host_port} resolves to no address"))
 }
 
-fn datagram(framing: Framing, settings: &IfmSettings, frame: &[u8]) -> Vec<u8> {
-    match framing {
-        Framing::Raw => frame.to_vec(),
-        Framing::Ifm => immediate_forward(settings, frame).into_bytes(),
-    }
-}
-
 /// The broker `text` names (`embedded`, `mqtt://…`, `mqtts://…`): for
 /// `embedded` a broker of this process is started on 127.0.0.1:`broker_port`
 /// (0: a free port) and said on stderr; it lives as long as the value returned.
@@ -297,10 +298,11 @@ pub fn mqtt_broker(
 /// Where the frames go.
 enum Sink {
     Udp {
-        socket: UdpSocket,
+        // Dropped before the runtime its socket is registered with.
+        tx: UdpTx,
+        runtime: tokio::runtime::Runtime,
         to: SocketAddr,
-        framing: Framing,
-        settings: IfmSettings,
+        framing: transport::Framing,
     },
     Mqtt {
         // Dropped before the runtime its tasks run on.
@@ -337,12 +339,18 @@ impl Sink {
             };
             // Not connected: on a connected socket an ICMP "port unreachable" from a
             // receiver not yet up fails the next send, losing every other frame.
-            let socket = UdpSocket::bind(bind).context("binding the sending socket")?;
+            let runtime = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .context("starting the UDP runtime")?;
+            let tx = runtime
+                .block_on(UdpTx::bind(bind))
+                .context("binding the sending socket")?;
             return Ok(Sink::Udp {
-                socket,
+                tx,
+                runtime,
                 to,
-                framing: args.framing,
-                settings: IfmSettings::default(),
+                framing: args.framing.into(),
             });
         }
         let mqtt = ["mqtt://", "mqtts://"]
@@ -384,17 +392,13 @@ impl Sink {
     fn send(&mut self, item: &Item) -> Result<(), SendError> {
         match self {
             Sink::Udp {
-                socket,
+                tx,
+                runtime,
                 to,
                 framing,
-                settings,
-            } => {
-                let bytes = datagram(*framing, settings, &item.frame);
-                socket
-                    .send_to(&bytes, *to)
-                    .map(drop)
-                    .map_err(|e| SendError::Failed(format!("send to {to} failed: {e}")))
-            }
+            } => runtime
+                .block_on(tx.send_frame(*to, &item.frame, *framing))
+                .map_err(|e| SendError::Failed(format!("send to {to} failed: {e}"))),
             Sink::Mqtt {
                 link,
                 topic,

@@ -100,17 +100,33 @@ impl UdpRx {
         allow: Vec<IpAddr>,
         max_datagram_bytes: usize,
     ) -> std::io::Result<UdpRx> {
+        let rx = UdpRx::bind_quiet(addr, allow, max_datagram_bytes).await?;
+        if rx.allow.is_empty() {
+            tracing::info!(listen = %rx.socket.local_addr()?, "accepting UDP from any sender (empty allow-list)");
+        } else {
+            tracing::info!(listen = %rx.socket.local_addr()?, allow = ?rx.allow, "accepting UDP only from the allow-list");
+        }
+        Ok(rx)
+    }
+
+    /// For a recorder of every datagram ([`UdpRx::recv_datagram`]): any
+    /// sender, the largest UDP payload, and no log line at start (the
+    /// recorder says what it listens on itself).
+    pub async fn bind_recorder(addr: SocketAddr) -> std::io::Result<UdpRx> {
+        UdpRx::bind_quiet(addr, Vec::new(), MAX_UDP_PAYLOAD).await
+    }
+
+    async fn bind_quiet(
+        addr: SocketAddr,
+        allow: Vec<IpAddr>,
+        max_datagram_bytes: usize,
+    ) -> std::io::Result<UdpRx> {
         let socket = UdpSocket::bind(addr).await?;
         let buffer = socket2::SockRef::from(&socket);
         if let Err(error) = buffer.set_recv_buffer_size(RECEIVE_BUFFER_BYTES) {
             tracing::warn!(%error, "could not enlarge the UDP receive buffer");
         }
         let max_datagram_bytes = max_datagram_bytes.clamp(1, MAX_UDP_PAYLOAD);
-        if allow.is_empty() {
-            tracing::info!(listen = %socket.local_addr()?, "accepting UDP from any sender (empty allow-list)");
-        } else {
-            tracing::info!(listen = %socket.local_addr()?, allow = ?allow, "accepting UDP only from the allow-list");
-        }
         Ok(UdpRx {
             socket,
             allow,
@@ -149,6 +165,21 @@ impl UdpRx {
                     tokio::time::sleep(Duration::from_millis(10)).await;
                 }
             }
+        }
+    }
+
+    /// The next datagram whole, whatever it holds (for a recorder, which
+    /// keeps everything): only the allow-list applies, and a datagram over
+    /// the size cap comes cut to it. Socket errors are the caller's.
+    pub async fn recv_datagram(&mut self) -> std::io::Result<(SocketAddr, Vec<u8>)> {
+        loop {
+            let (len, from) = self.socket.recv_from(&mut self.buffer).await?;
+            self.counters.received += 1;
+            if !self.allow.is_empty() && !self.allow.contains(&from.ip()) {
+                self.drop_it(from, DropReason::Stranger, len);
+                continue;
+            }
+            return Ok((from, self.buffer[..len].to_vec()));
         }
     }
 

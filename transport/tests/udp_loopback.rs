@@ -104,3 +104,29 @@ async fn strangers_are_dropped() {
     }
     assert_eq!(rx.counters().stranger, 1);
 }
+
+/// A recorder keeps every datagram whole, garbage included.
+#[tokio::test]
+async fn a_recorder_receives_every_datagram_whole() {
+    let allowed = UdpTx::bind(loopback(0)).await.unwrap();
+    let mut rx = UdpRx::bind_recorder(loopback(0)).await.unwrap();
+    let to = rx.local_addr().unwrap();
+    allowed.send_datagram(to, b"no frame here").await.unwrap();
+    allowed.send_datagram(to, &frame(3)).await.unwrap();
+    let (from, first) = next_datagram(&mut rx).await;
+    assert_eq!(
+        (from, first.as_slice()),
+        (allowed.local_addr().unwrap(), &b"no frame here"[..])
+    );
+    let (_, second) = next_datagram(&mut rx).await;
+    assert_eq!(second, frame(3));
+    let c = rx.counters();
+    assert_eq!((c.received, c.undecodable, c.stranger), (2, 0, 0));
+}
+
+async fn next_datagram(rx: &mut UdpRx) -> (SocketAddr, Vec<u8>) {
+    tokio::time::timeout(Duration::from_secs(5), rx.recv_datagram())
+        .await
+        .expect("a datagram within 5 s")
+        .expect("received")
+}
