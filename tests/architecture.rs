@@ -19,10 +19,12 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // SUMO's own TCP (std::net) is its I/O; no async runtime.
     ("sumo", &["sim_adapter", "controller", "geodesy"]),
     ("recordings", &["j2735"]),
-    ("transport", &["j2735", "recordings"]),
+    ("transport", &["j2735"]),
+    ("bridge_core", &["j2735", "sim_adapter", "geodesy"]),
     (
         "bridge",
         &[
+            "bridge_core",
             "j2735",
             "sim_adapter",
             "corridor",
@@ -46,6 +48,7 @@ const THINKING: &[&str] = &[
     "corridor",
     "recordings",
     "car",
+    "bridge_core",
 ];
 
 /// Crates that mean I/O or an async runtime.
@@ -69,6 +72,7 @@ const CLOCK_FREE: &[(&str, &[&str])] = &[
     ("recordings/src", &[]),
     ("sim-adapter/src", &[]),
     ("corridor/src", &[]),
+    ("bridge-core/src", &[]),
     ("car/src", &[]),
 ];
 

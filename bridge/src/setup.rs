@@ -3,8 +3,9 @@
 use crate::config::{BridgeConfig, SimKind};
 use crate::error::BridgeError;
 use crate::geodesy::{LocalOrigin, Wgs84};
-use crate::sim_area::SimArea;
-use crate::sumo_grid::{calibrate, Projected};
+use crate::sumo_calibration::calibrate;
+use crate::sumo_grid::Projected;
+use bridge_core::SimArea;
 use corridor::{Corridor, RunConfig, Scenario};
 use sim_adapter::{trajectory, Simulator};
 use std::path::PathBuf;

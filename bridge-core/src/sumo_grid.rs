@@ -9,7 +9,7 @@ use crate::geodesy::{LocalOrigin, Wgs84};
 use sim_adapter::{ExternalPosition, ExternalState, SimError, Simulator, Snapshot, VehicleId};
 
 /// How far from SUMO's origin the two calibration points lie, metres.
-const CALIBRATION_SPAN_M: f64 = 1000.0;
+pub const CALIBRATION_SPAN_M: f64 = 1000.0;
 
 /// A linear map from SUMO's network metres to tangent-plane metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,29 +116,6 @@ impl<S: Simulator> Simulator for Projected<S> {
         self.grid.apply(&mut snapshot);
         snapshot
     }
-}
-
-/// The tangent-plane origin and grid correction of a geo-referenced SUMO,
-/// from three convertGeo calls; `None` when SUMO's network has no projection.
-pub fn calibrate(
-    sumo: &mut sumo::SumoSimulator,
-    height_m: f64,
-) -> Result<Option<(LocalOrigin, GridCorrection)>, sumo::SumoError> {
-    let geo = |p: Option<(f64, f64)>| {
-        p.map(|(latitude_deg, longitude_deg)| Wgs84 {
-            latitude_deg,
-            longitude_deg,
-        })
-    };
-    let (Some(o), Some(x), Some(y)) = (
-        geo(sumo.lat_lon(0.0, 0.0)?),
-        geo(sumo.lat_lon(CALIBRATION_SPAN_M, 0.0)?),
-        geo(sumo.lat_lon(0.0, CALIBRATION_SPAN_M)?),
-    ) else {
-        return Ok(None);
-    };
-    let origin = LocalOrigin::new(o, height_m);
-    Ok(GridCorrection::fit(&origin, x, y).map(|grid| (origin, grid)))
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! human drivers behind the car brake when the car brakes, and do not in
 //! the same run without the car.
 
-use bridge::{BridgeCore, CoreConfig, LocalOrigin, SimClock, Wgs84};
+use bridge_core::{BridgeCore, CoreConfig, LocalOrigin, SimClock, Wgs84};
 use corridor::{Corridor, Mode, RunConfig, Scenario};
 use sim_adapter::{Driver, Simulator};
 
