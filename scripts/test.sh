@@ -33,6 +33,12 @@ export VRBRIDGE_REQUIRE_TOOLS=1
 
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
+echo "== no unused dependencies (cargo-machete)"
+if ! command -v cargo-machete >/dev/null || ! cargo-machete --version | grep -q "0.9.1"; then
+  # 0.9.1: the newest that builds with this toolchain.
+  cargo install --quiet --locked cargo-machete@0.9.1
+fi
+cargo machete
 echo "== cargo clippy"
 cargo clippy --locked --workspace --all-targets -- -D warnings
 echo "== cargo test"
