@@ -244,7 +244,7 @@ pub fn safe_speed_mps(ahead: &VehicleAhead, spacing: &Spacing, decel_mps2: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geodesy::GeoOrigin;
+    use crate::geodesy::OriginConfig;
     use crate::route::{RouteConfig, SpeedLimit};
 
     const SPACING: Spacing = Spacing {
@@ -303,9 +303,10 @@ mod tests {
 
     fn straight_route() -> Route {
         Route::new(RouteConfig {
-            origin: GeoOrigin {
+            origin: OriginConfig {
                 latitude_deg: 42.3,
                 longitude_deg: -83.7,
+                height_m: 0.0,
             },
             polyline_m: vec![[0.0, 0.0], [1000.0, 0.0]],
             speed_limits: vec![SpeedLimit {
@@ -318,11 +319,11 @@ mod tests {
     }
 
     fn bsm_at(route: &Route, id: u8, x_m: f64, y_m: f64, heading_deg: f64, v: f64) -> Bsm {
-        let (lat, lon) = route.origin().to_wgs84(x_m, y_m);
+        let p = route.origin().to_wgs84(x_m, y_m);
         Bsm {
             temporary_id: [0, 0, 0, id],
-            latitude_deg: Some(lat),
-            longitude_deg: Some(lon),
+            latitude_deg: Some(p.latitude_deg),
+            longitude_deg: Some(p.longitude_deg),
             speed_mps: Some(v),
             heading_deg: Some(heading_deg),
             ..Bsm::default()

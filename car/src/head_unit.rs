@@ -7,12 +7,12 @@
 use crate::following::{LaneAhead, LaneParams, VehicleAhead};
 use crate::gps::GpsFix;
 use crate::odometry::{Odometry, OdometryParams};
-use crate::route::{Route, Zone};
+use crate::route::{Route, Zone, ZoneRelation};
 use crate::safety::Request;
 use crate::traffic::{Ignored, Traffic, VirtualVehicle};
 use controller::{
-    assign_merge_time, earliest_feasible_merge_time_for, feasible_merge_window, plan, Bounds,
-    EntryState, Predecessor, Profile, Terminal, ZoneTiming,
+    feasible_merge_window, plan_or_delay, Bounds, EntrySpeed, EntryState, FcfsQueue, PlanRequest,
+    Profile, Terminal, ZoneTiming,
 };
 use j2735::{Bsm, VrTag};
 use serde::{Deserialize, Serialize};
@@ -410,18 +410,22 @@ impl HeadUnit {
         let mut replan = now_s - plan.planned_at_s >= params.replan_period_s
             || off_plan_m.abs() > params.replan_error_m;
         if reassign {
-            let predecessor = leader.map(|l| Predecessor {
-                merge_time_s: l.merge_time_s,
-                speed_at_merge_mps: l
-                    .speed_mps
-                    .unwrap_or(params.min_leader_speed_mps)
-                    .max(params.min_leader_speed_mps),
-                relation: zone.relation.into(),
-            });
-            let a = assign_merge_time(
+            // The car's queue is the leader it hears: the zone's last
+            // vehicle ahead of it, on the car's approach or a conflicting one.
+            let mut queue = FcfsQueue::default();
+            if let Some(l) = leader {
+                queue.push(
+                    leader_approach(zone.relation),
+                    l.merge_time_s,
+                    l.speed_mps
+                        .unwrap_or(params.min_leader_speed_mps)
+                        .max(params.min_leader_speed_mps),
+                );
+            }
+            let a = queue.assign(
+                OWN_APPROACH,
                 plan.entry.t0_s,
                 plan.entry.v0_mps,
-                predecessor.as_ref(),
                 &timing,
                 &bounds,
             );
@@ -516,11 +520,24 @@ const MIN_LENGTH_M: f64 = 0.1;
 /// How far past the assigned merge time a prescribed merge speed may push it.
 const FIXED_SPEED_SEARCH_S: f64 = 30.0;
 
+/// The approach index the car takes in its one-entry [`FcfsQueue`].
+const OWN_APPROACH: usize = 0;
+
+/// The approach a zone's leader is queued on: the car's own for a
+/// same-lane zone (Eq. 7), another one for a conflict-lane zone (Eq. 8).
+fn leader_approach(relation: ZoneRelation) -> usize {
+    match relation {
+        ZoneRelation::SameLane => OWN_APPROACH,
+        ZoneRelation::ConflictLane => OWN_APPROACH + 1,
+    }
+}
+
 /// Plans to `merge_time_s`, first moving it into the window the bounds
 /// allow from `entry`. A zone's prescribed merge speed is tried first, at
 /// the earliest feasible time not before the assigned one (later is always
-/// safe for the leader's spacing); then a free terminal speed. Returns the
-/// profile and the merge time it reaches.
+/// safe for the leader's spacing); then a free terminal speed at the time
+/// itself. Both go through the simulators' planner, [`plan_or_delay`].
+/// Returns the profile and the merge time it reaches.
 fn plan_within_window(
     entry: &EntryState,
     merge_time_s: f64,
@@ -535,26 +552,30 @@ fn plan_within_window(
         return None;
     }
     let window = feasible_merge_window(entry, mz, bounds).ok()?;
-    let t_m = merge_time_s.clamp(window.earliest_s, window.latest_s);
-    let fixed = zone.merge_speed_mps().map(|v| Terminal::FixedSpeed {
-        v_f_mps: v.min(bounds.v_max_mps),
-    });
-    let with_fixed = fixed.and_then(|terminal| {
-        let t = earliest_feasible_merge_time_for(
-            entry,
-            mz,
-            bounds,
+    let request = |terminal, horizon_s| PlanRequest {
+        entry: *entry,
+        merge_time_s: merge_time_s.clamp(window.earliest_s, window.latest_s),
+        merge_position_m: mz,
+        bounds: *bounds,
+        entry_speed: EntrySpeed::Given {
             terminal,
-            t_m,
-            FIXED_SPEED_SEARCH_S,
-        )?;
-        plan(entry, t, mz, bounds, terminal).ok().map(|p| (p, t))
-    });
-    with_fixed.or_else(|| {
-        plan(entry, t_m, mz, bounds, Terminal::FreeSpeed)
-            .ok()
-            .map(|p| (p, t_m))
-    })
+            horizon_s,
+        },
+    };
+    zone.merge_speed_mps()
+        .and_then(|v| {
+            let terminal = Terminal::FixedSpeed {
+                v_f_mps: v.min(bounds.v_max_mps),
+            };
+            plan_or_delay(&request(terminal, FIXED_SPEED_SEARCH_S))
+        })
+        // The free terminal speed is planned at the clamped time only: the
+        // window is where it is feasible, so there is nothing to search.
+        .or_else(|| plan_or_delay(&request(Terminal::FreeSpeed, 0.0)))
+        .map(|p| {
+            let t_m = p.profile.merge_time_s();
+            (p.profile, t_m)
+        })
 }
 
 #[cfg(test)]

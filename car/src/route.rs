@@ -4,8 +4,9 @@
 //! Positions are distances along the route from its start, metres. The paper's
 //! head unit "hard-codes" the zone positions; here they come from the config.
 
-use crate::geodesy::GeoOrigin;
+use crate::geodesy::OriginConfig;
 use controller::{Relation, ZoneTiming};
+use geodesy::{Origin, Polyline, PolylineError, Pose, Wgs84};
 use serde::Deserialize;
 
 /// Metres per second in one mile per hour.
@@ -94,8 +95,8 @@ pub struct SpeedLimit {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RouteConfig {
-    /// WGS84 point of local (0, 0).
-    pub origin: GeoOrigin,
+    /// WGS84 point of local (0, 0), and the height of the local plane.
+    pub origin: OriginConfig,
     /// Route polyline in local east-north metres, start first.
     pub polyline_m: Vec<[f64; 2]>,
     /// Speed limits in route order; the first must start at 0.
@@ -112,14 +113,11 @@ pub struct RouteError(pub String);
 /// A validated route.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Route {
-    origin: GeoOrigin,
-    points_m: Vec<[f64; 2]>,
-    /// Cumulative distance at each polyline point.
-    station_m: Vec<f64>,
+    /// Built once with the route: every fix and BSM maps through it.
+    origin: Origin,
+    polyline: Polyline,
     speed_limits: Vec<SpeedLimit>,
     zones: Vec<Zone>,
-    /// Bounding box of the polyline: (min east, min north, max east, max north).
-    bounds_m: [f64; 4],
 }
 
 /// A GPS fix projected onto the route.
@@ -136,21 +134,18 @@ impl Route {
     /// limits in order, zones inside the route and not overlapping.
     pub fn new(config: RouteConfig) -> Result<Route, RouteError> {
         let fail = |what: String| Err(RouteError(what));
+        config.origin.check().map_err(RouteError)?;
         if config.polyline_m.len() < 2 {
             return fail("polyline_m needs at least two points".into());
         }
-        if config.polyline_m.iter().flatten().any(|c| !c.is_finite()) {
-            return fail("polyline_m has a non-finite coordinate".into());
-        }
-        let mut station_m = vec![0.0];
-        for w in config.polyline_m.windows(2) {
-            let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
-            station_m.push(station_m.last().copied().unwrap_or(0.0) + d);
-        }
-        let length_m = station_m.last().copied().unwrap_or(0.0);
-        if length_m <= 0.0 {
-            return fail("route length must be > 0".into());
-        }
+        let polyline = match Polyline::new(&config.polyline_m) {
+            Ok(p) => p,
+            Err(PolylineError::NotFinite { .. }) => {
+                return fail("polyline_m has a non-finite coordinate".into())
+            }
+            Err(PolylineError::TooFewPoints) => return fail("route length must be > 0".into()),
+        };
+        let length_m = polyline.length_m();
         match config.speed_limits.first() {
             Some(first) if first.from_m == 0.0 => {}
             _ => return fail("speed_limits must start with one at from_m = 0".into()),
@@ -198,27 +193,9 @@ impl Route {
             }
             previous_end_m = z.merging_zone_exit_m();
         }
-        let bounds_m = config.polyline_m.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, p| {
-                [
-                    b[0].min(p[0]),
-                    b[1].min(p[1]),
-                    b[2].max(p[0]),
-                    b[3].max(p[1]),
-                ]
-            },
-        );
         Ok(Route {
-            origin: config.origin,
-            bounds_m,
-            points_m: config.polyline_m,
-            station_m,
+            origin: config.origin.origin(),
+            polyline,
             speed_limits: config.speed_limits,
             zones: config.zones,
         })
@@ -226,12 +203,17 @@ impl Route {
 
     /// Total length along the polyline.
     pub fn length_m(&self) -> f64 {
-        self.station_m.last().copied().unwrap_or(0.0)
+        self.polyline.length_m()
     }
 
-    /// The WGS84 origin of the local frame.
-    pub fn origin(&self) -> &GeoOrigin {
+    /// The origin of the local frame (WGS84 and height).
+    pub fn origin(&self) -> &Origin {
         &self.origin
+    }
+
+    /// The route's centre line in local metres.
+    pub fn polyline(&self) -> &Polyline {
+        &self.polyline
     }
 
     /// The conflict scenarios in route order.
@@ -274,34 +256,18 @@ impl Route {
     }
 
     /// The local point and heading (degrees clockwise from north) at
-    /// `distance_m`, clamped to the route's ends.
-    pub fn point_at(&self, distance_m: f64) -> ([f64; 2], f64) {
-        let d = distance_m.clamp(0.0, self.length_m());
-        let i = self
-            .station_m
-            .windows(2)
-            .position(|w| d <= w[1])
-            .unwrap_or(self.station_m.len() - 2);
-        let (a, b) = (self.points_m[i], self.points_m[i + 1]);
-        let seg_m = self.station_m[i + 1] - self.station_m[i];
-        let f = if seg_m > 0.0 {
-            (d - self.station_m[i]) / seg_m
-        } else {
-            0.0
-        };
-        let point = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
-        let heading_deg = (b[0] - a[0])
-            .atan2(b[1] - a[1])
-            .to_degrees()
-            .rem_euclid(360.0);
-        (point, heading_deg)
+    /// `distance_m`, clamped to the route's ends. At a bend's vertex the
+    /// heading is the segment's the car is entering.
+    pub fn pose_at(&self, distance_m: f64) -> Pose {
+        self.polyline
+            .pose_at(distance_m.clamp(0.0, self.polyline.length_m()))
     }
 
     /// WGS84 `(latitude_deg, longitude_deg, heading_deg)` at `distance_m`.
     pub fn wgs84_at(&self, distance_m: f64) -> (f64, f64, f64) {
-        let ([e, n], heading) = self.point_at(distance_m);
-        let (lat, lon) = self.origin.to_wgs84(e, n);
-        (lat, lon, heading)
+        let pose = self.pose_at(distance_m);
+        let p = self.origin.to_wgs84(pose.x_m, pose.y_m);
+        (p.latitude_deg, p.longitude_deg, pose.heading_deg)
     }
 
     /// Projects a WGS84 fix onto the nearest point of the route.
@@ -323,7 +289,7 @@ impl Route {
     ) -> Option<Projection> {
         let p = self.project_within(latitude_deg, longitude_deg, max_offset_m)?;
         let along = |heading: f64| {
-            let (_, route_heading) = self.point_at(p.distance_m);
+            let route_heading = self.pose_at(p.distance_m).heading_deg;
             let diff = (heading - route_heading).rem_euclid(360.0);
             diff.min(360.0 - diff) <= heading_tolerance_deg
         };
@@ -332,53 +298,28 @@ impl Route {
 
     /// Projects a WGS84 fix onto the nearest point of the route if that is
     /// at most `max_offset_m` away. Every BSM heard goes through this, so
-    /// points far from the route, and segments far from the point, are
-    /// rejected by their bounding boxes before any distance is computed.
+    /// the polyline rejects points far from the route, and segments far
+    /// from the point, by their bounding boxes before any distance is
+    /// computed ([`Polyline::project_near`]).
     pub fn project_within(
         &self,
         latitude_deg: f64,
         longitude_deg: f64,
         max_offset_m: f64,
     ) -> Option<Projection> {
-        if !(latitude_deg.is_finite() && longitude_deg.is_finite()) || max_offset_m.is_nan() {
+        if !(latitude_deg.is_finite() && longitude_deg.is_finite()) {
             return None;
         }
-        let (e, n) = self.origin.to_local(latitude_deg, longitude_deg);
-        let [min_e, min_n, max_e, max_n] = self.bounds_m;
-        let m = max_offset_m;
-        if e < min_e - m || e > max_e + m || n < min_n - m || n > max_n + m {
-            return None;
-        }
-        let mut best: Option<(f64, f64)> = None; // (squared offset, distance along)
-        let mut limit2 = if m.is_finite() { m * m } else { f64::INFINITY };
-        for (i, w) in self.points_m.windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
-            let reach = limit2.sqrt();
-            if e < a[0].min(b[0]) - reach
-                || e > a[0].max(b[0]) + reach
-                || n < a[1].min(b[1]) - reach
-                || n > a[1].max(b[1]) + reach
-            {
-                continue;
-            }
-            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-            let len2 = dx * dx + dy * dy;
-            let f = if len2 > 0.0 {
-                (((e - a[0]) * dx + (n - a[1]) * dy) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let (px, py) = (a[0] + f * dx, a[1] + f * dy);
-            let d2 = (e - px).powi(2) + (n - py).powi(2);
-            if d2 <= limit2 && best.is_none_or(|(b2, _)| d2 < b2) {
-                best = Some((d2, self.station_m[i] + f * len2.sqrt()));
-                limit2 = d2;
-            }
-        }
-        best.map(|(d2, distance_m)| Projection {
-            distance_m,
-            lateral_offset_m: d2.sqrt(),
-        })
+        let (e, n) = self.origin.to_local(Wgs84 {
+            latitude_deg,
+            longitude_deg,
+        });
+        self.polyline
+            .project_near(e, n, max_offset_m)
+            .map(|p| Projection {
+                distance_m: p.distance_m,
+                lateral_offset_m: p.offset_m,
+            })
     }
 }
 
@@ -388,9 +329,10 @@ pub(crate) mod tests {
 
     pub(crate) fn square_route() -> Route {
         Route::new(RouteConfig {
-            origin: GeoOrigin {
+            origin: OriginConfig {
                 latitude_deg: 42.3,
                 longitude_deg: -83.7,
+                height_m: 250.0,
             },
             polyline_m: vec![[0.0, 0.0], [1000.0, 0.0], [1000.0, 500.0]],
             speed_limits: vec![
@@ -426,16 +368,49 @@ pub(crate) mod tests {
         assert!(r.zone_at(825.0).is_none());
         assert!((r.speed_limit_mps(10.0) - 17.8816).abs() < 1e-9);
         assert!((r.speed_limit_mps(700.0) - 18.6 * MPS_PER_MPH).abs() < 1e-9);
-        let ([e, n], h) = r.point_at(1200.0);
-        assert!((e - 1000.0).abs() < 1e-9 && (n - 200.0).abs() < 1e-9 && h.abs() < 1e-9);
-        assert!((r.point_at(10.0).1 - 90.0).abs() < 1e-9);
+        let p = r.pose_at(1200.0);
+        assert!((p.x_m - 1000.0).abs() < 1e-9 && (p.y_m - 200.0).abs() < 1e-9);
+        assert!(p.heading_deg.abs() < 1e-9);
+        assert!((r.pose_at(10.0).heading_deg - 90.0).abs() < 1e-9);
+        // Clamped to the ends, never extended past them.
+        assert_eq!((r.pose_at(-5.0).x_m, r.pose_at(-5.0).y_m), (0.0, 0.0));
+        assert_eq!(
+            (r.pose_at(1600.0).x_m, r.pose_at(1600.0).y_m),
+            (1000.0, 500.0)
+        );
+    }
+
+    /// At the bend's vertex the car heads along the segment it is entering
+    /// (north), just before it along the one it leaves (east); a vehicle
+    /// that projects onto the vertex is taken as on the route if it heads
+    /// along the new segment.
+    #[test]
+    fn at_a_vertex_the_heading_is_the_next_segments() {
+        let r = square_route();
+        let at = r.pose_at(1000.0);
+        assert_eq!((at.x_m, at.y_m), (1000.0, 0.0));
+        assert!(at.heading_deg.abs() < 1e-9, "{at:?}");
+        assert!((r.pose_at(1000.0 - 1e-9).heading_deg - 90.0).abs() < 1e-9);
+        let corner = r.origin().to_wgs84(1003.0, -3.0);
+        let along = |heading_deg| {
+            r.project_along(
+                corner.latitude_deg,
+                corner.longitude_deg,
+                Some(heading_deg),
+                5.0,
+                30.0,
+            )
+        };
+        let p = along(0.0).expect("heading north out of the bend");
+        assert!((p.distance_m - 1000.0).abs() < 0.01, "{p:?}");
+        assert_eq!(along(180.0), None, "oncoming");
     }
 
     #[test]
     fn projection_finds_the_station_of_an_offset_fix() {
         let r = square_route();
-        let (lat, lon) = r.origin().to_wgs84(400.0, 3.0);
-        let p = r.project(lat, lon).unwrap();
+        let q = r.origin().to_wgs84(400.0, 3.0);
+        let p = r.project(q.latitude_deg, q.longitude_deg).unwrap();
         assert!((p.distance_m - 400.0).abs() < 0.01, "{p:?}");
         assert!((p.lateral_offset_m - 3.0).abs() < 0.01);
         assert!(r.project(f64::NAN, 0.0).is_none());
@@ -449,7 +424,7 @@ pub(crate) mod tests {
         let r = square_route();
         let exhaustive = |e: f64, n: f64| {
             let mut best = f64::INFINITY;
-            for w in r.points_m.windows(2) {
+            for w in r.polyline().points().windows(2) {
                 let (a, b) = (w[0], w[1]);
                 let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
                 let f = (((e - a[0]) * dx + (n - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
@@ -461,10 +436,11 @@ pub(crate) mod tests {
         for i in -12..=62 {
             for j in -12..=62 {
                 let (e, n) = (f64::from(i) * 20.0 + 3.7, f64::from(j) * 5.0 - 1.3);
-                let (lat, lon) = r.origin().to_wgs84(e, n);
+                let q = r.origin().to_wgs84(e, n);
+                let (lat, lon) = (q.latitude_deg, q.longitude_deg);
                 let plain = r.project(lat, lon).unwrap();
                 // The plane's round trip is exact to about a millimetre.
-                let (e, n) = r.origin().to_local(lat, lon);
+                let (e, n) = r.origin().to_local(q);
                 assert!(
                     (plain.lateral_offset_m - exhaustive(e, n)).abs() < 1e-6,
                     "{e} {n}: {} vs {}",
@@ -489,9 +465,10 @@ pub(crate) mod tests {
     #[test]
     fn bad_routes_are_rejected() {
         let good = || RouteConfig {
-            origin: GeoOrigin {
+            origin: OriginConfig {
                 latitude_deg: 0.0,
                 longitude_deg: 0.0,
+                height_m: 0.0,
             },
             polyline_m: vec![[0.0, 0.0], [100.0, 0.0]],
             speed_limits: vec![SpeedLimit {

@@ -57,7 +57,7 @@ impl HumanCar {
     /// The scenario's human driver for its test route `route` (built from
     /// the scenario, see `car_route`; the approaches are placed at its origin).
     pub fn new(scenario: &Scenario, route: Route, seed: u64) -> anyhow::Result<HumanCar> {
-        let origin = *route.origin();
+        let origin = vehicle::geodesy::OriginConfig::from(route.origin());
         let h = &scenario.human;
         let mut lines = Vec::new();
         for z in &scenario.zones {

@@ -46,7 +46,7 @@ pub fn car_route(scenario: &Scenario, origin: GeoOrigin) -> anyhow::Result<Route
         })
         .collect();
     let config = RouteConfig {
-        origin,
+        origin: origin.into(),
         polyline_m: scenario.route.points.clone(),
         speed_limits,
         zones,
