@@ -182,6 +182,22 @@ mod tests {
         assert_eq!(srz.merging_zone_length_m, 125.0);
         assert!((r.speed_limit_mps(srz.merging_zone_entry_m + 1.0) - 18.6 * 0.44704).abs() < 1e-9);
         assert_eq!(c.control.lane.own_front_ahead_m, 2.0);
+        // The site's height, as the bridge's field config has it.
+        assert_eq!(r.origin().height_m(), 250.0);
+    }
+
+    #[test]
+    fn the_origin_height_is_optional_and_checked() {
+        let base = include_str!("../../vehicle/examples/mcity.toml");
+        let without = base.replace(", height_m = 250.0 }", " }");
+        assert_ne!(without, base);
+        let c = Config::parse(&without).unwrap();
+        assert_eq!(c.route().unwrap().origin().height_m(), 0.0);
+        let bad = base.replace("height_m = 250.0", "height_m = nan");
+        let e = Config::parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("origin.height_m"), "{e}");
+        let bad = base.replace("height_m = 250.0", "height = 250.0");
+        assert!(Config::parse(&bad).is_err(), "unknown origin key");
     }
 
     #[test]

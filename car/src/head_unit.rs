@@ -619,6 +619,77 @@ mod tests {
         b
     }
 
+    /// The planner as the head unit wrote it before it went through
+    /// `plan_or_delay`: the shared call must give the very same profiles.
+    fn hand_written_planner(
+        entry: &EntryState,
+        merge_time_s: f64,
+        zone: &Zone,
+        bounds: &Bounds,
+    ) -> Option<(Profile, f64)> {
+        use controller::{earliest_feasible_merge_time_for, plan};
+        let mz = zone.merging_zone_entry_m;
+        if !merge_time_s.is_finite() || mz - entry.p0_m <= 0.01 {
+            return None;
+        }
+        let window = feasible_merge_window(entry, mz, bounds).ok()?;
+        let t_m = merge_time_s.clamp(window.earliest_s, window.latest_s);
+        let fixed = zone.merge_speed_mps().map(|v| Terminal::FixedSpeed {
+            v_f_mps: v.min(bounds.v_max_mps),
+        });
+        let with_fixed = fixed.and_then(|terminal| {
+            let t = earliest_feasible_merge_time_for(
+                entry,
+                mz,
+                bounds,
+                terminal,
+                t_m,
+                FIXED_SPEED_SEARCH_S,
+            )?;
+            plan(entry, t, mz, bounds, terminal).ok().map(|p| (p, t))
+        });
+        with_fixed.or_else(|| {
+            plan(entry, t_m, mz, bounds, Terminal::FreeSpeed)
+                .ok()
+                .map(|p| (p, t_m))
+        })
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_shared_planner_gives_the_hand_written_profiles(
+            v0 in 0.0..17.88f64,
+            p0 in 600.0..699.999f64,
+            delay_s in -6.0..25.0f64,
+            merge_speed_mph in proptest::option::of(5.0..45.0f64),
+        ) {
+            let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();
+            let route = config.route().unwrap();
+            let zone = Zone {
+                merge_speed_mph,
+                ..route.zones()[1].clone()
+            };
+            let bounds = Bounds {
+                v_min_mps: 0.0,
+                v_max_mps: 17.88,
+                u_min_mps2: config.control.u_min_mps2,
+                u_max_mps2: config.control.u_max_mps2,
+            };
+            let entry = EntryState { t0_s: 1.7e9, p0_m: p0, v0_mps: v0 };
+            let t_m = entry.t0_s + (700.0 - p0) / v0.max(1.0) + delay_s;
+            let shared = plan_within_window(&entry, t_m, &zone, &bounds);
+            let own = hand_written_planner(&entry, t_m, &zone, &bounds);
+            match (shared, own) {
+                (None, None) => {}
+                (Some((a, ta)), Some((b, tb))) => {
+                    proptest::prop_assert_eq!(ta, tb);
+                    proptest::prop_assert_eq!(a, b);
+                }
+                (a, b) => proptest::prop_assert!(false, "{:?} vs {:?}", a.map(|x| x.1), b.map(|x| x.1)),
+            }
+        }
+    }
+
     #[test]
     fn no_fix_means_standstill_and_open_road_means_the_limit() {
         let config = Config::parse(include_str!("../../vehicle/examples/mcity.toml")).unwrap();

@@ -2,7 +2,9 @@
 //! simulators' CAVs: its policy (the merge time held inside the feasible
 //! window, a prescribed merge speed searched up to 30 s later, else the free
 //! terminal speed) written with `plan_or_delay` gives the very profiles of
-//! the head unit's hand-written planner, which is kept here as the reference.
+//! the head unit's former hand-written planner, kept here as the reference
+//! (`car/src/head_unit.rs` checks its own `plan_within_window` against the
+//! same reference).
 
 use controller::{
     earliest_feasible_merge_time_for, feasible_merge_window, plan, plan_or_delay, Bounds,
@@ -13,7 +15,7 @@ use proptest::prelude::*;
 /// The head unit's search for a feasible time with a prescribed merge speed.
 const FIXED_SPEED_SEARCH_S: f64 = 30.0;
 
-/// The head unit's planner as written in `vehicle/src/head_unit.rs`.
+/// The head unit's planner as it was written before it called `plan_or_delay`.
 fn head_unit_reference(
     entry: &EntryState,
     merge_time_s: f64,
