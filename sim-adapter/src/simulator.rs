@@ -1,7 +1,10 @@
 //! The `Simulator` trait the bridge drives, and the values it exchanges.
 //!
-//! A simulator does no I/O and reads no clock: the caller says what time it
-//! is. Each call to [`Simulator::advance_to`] runs the fixed steps up to that
+//! A simulator reads no clock: the caller says what time it is. The
+//! built-in corridor and trajectory playback do no I/O either; an external
+//! simulator (SUMO) does its own blocking I/O behind the same calls and
+//! reports a lost peer as [`SimError`], so the bridge core that drives it
+//! stays free of sockets and runtimes itself. Each call to [`Simulator::advance_to`] runs the fixed steps up to that
 //! time and returns a [`Snapshot`] of every virtual vehicle; externally
 //! driven vehicles (the real car) are put in by state with
 //! [`Simulator::set_external`] before the step that should see them.
