@@ -12,6 +12,9 @@
 //! latter also in the speed reduction zone, whose prescribed merge speed
 //! makes planning search for a feasible merge time.
 
+// criterion's macros define undocumented public functions.
+#![allow(missing_docs)]
+
 use car::can::candump::log_line;
 use car::config::Config;
 use car::gps::GpsFix;

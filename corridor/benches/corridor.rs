@@ -5,6 +5,9 @@
 //!
 //! `cargo bench -p corridor --bench corridor`
 
+// criterion's macros define undocumented public functions.
+#![allow(missing_docs)]
+
 use corridor::{run, Mode, RunConfig, Scenario};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

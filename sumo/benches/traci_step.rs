@@ -7,6 +7,9 @@
 //! vehicles are inserted at t = 0, spread over its first 2.5 km, and crawl
 //! at 1 m/s, so none leaves and the count stays constant while measuring.
 
+// criterion's macros define undocumented public functions.
+#![allow(missing_docs)]
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -15,7 +15,7 @@ use std::os::fd::{BorrowedFd, RawFd};
 /// Sets TCP_NODELAY on every socket of this process bound to `addr` that has
 /// no peer (the listener), and returns how many it set. Connected sockets on
 /// that address (accepted before this call) are set too.
-pub fn set_on_listener(addr: SocketAddr) -> std::io::Result<usize> {
+pub(crate) fn set_on_listener(addr: SocketAddr) -> std::io::Result<usize> {
     let mut set = 0;
     for entry in std::fs::read_dir("/proc/self/fd")? {
         let Some(fd) = entry?
@@ -30,6 +30,7 @@ pub fn set_on_listener(addr: SocketAddr) -> std::io::Result<usize> {
         // the number is reused, the address check below runs on the new
         // socket, and setting TCP_NODELAY on a socket bound to the broker's
         // address is what we want anyway.
+        #[allow(unsafe_code)]
         let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
         let socket = SockRef::from(&borrowed);
         let Ok(local) = socket.local_addr() else {
@@ -61,6 +62,7 @@ pub(crate) fn sockets_at(addr: SocketAddr) -> Vec<(Option<SocketAddr>, bool)> {
             continue;
         };
         // SAFETY: as in `set_on_listener`; only read.
+        #[allow(unsafe_code)]
         let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
         let socket = SockRef::from(&borrowed);
         if socket.local_addr().ok().and_then(|a| a.as_socket()) == Some(addr) {

@@ -12,9 +12,9 @@ use super::fields::{Header, Row};
 use super::{Sample, Trajectories, TrajectoryError, RECORDED_ROUTE};
 
 /// Vehicle size used when the file records none, metres.
-pub const DEFAULT_LENGTH_M: f64 = 4.3;
+pub(super) const DEFAULT_LENGTH_M: f64 = 4.3;
 /// Vehicle width used when the file records none, metres.
-pub const DEFAULT_WIDTH_M: f64 = 1.8;
+pub(super) const DEFAULT_WIDTH_M: f64 = 1.8;
 
 /// Parses trajectory CSV text.
 pub fn parse_csv(text: &str) -> Result<Trajectories, TrajectoryError> {

@@ -5,14 +5,14 @@ use super::TrajectoryError;
 
 /// A header: column names, upper-cased and trimmed.
 #[derive(Debug, Clone)]
-pub struct Header {
+pub(super) struct Header {
     names: Vec<String>,
     line: usize,
 }
 
 impl Header {
     /// Splits a header line at `sep`.
-    pub fn parse(text: &str, sep: char, line: usize) -> Header {
+    pub(super) fn parse(text: &str, sep: char, line: usize) -> Header {
         Header {
             names: text
                 .split(sep)
@@ -23,19 +23,19 @@ impl Header {
     }
 
     /// Number of columns.
-    pub fn len(&self) -> usize {
+    pub(super) fn len(&self) -> usize {
         self.names.len()
     }
 
     /// Index of the first column named any of `aliases` (upper case).
-    pub fn find(&self, aliases: &[&str]) -> Option<usize> {
+    pub(super) fn find(&self, aliases: &[&str]) -> Option<usize> {
         aliases
             .iter()
             .find_map(|a| self.names.iter().position(|n| n == a))
     }
 
     /// Like [`Header::find`] but a missing column is an error.
-    pub fn require(
+    pub(super) fn require(
         &self,
         column: &'static str,
         aliases: &[&str],
@@ -47,19 +47,19 @@ impl Header {
     }
 
     /// The header's line number.
-    pub fn line(&self) -> usize {
+    pub(super) fn line(&self) -> usize {
         self.line
     }
 
     /// The column's name.
-    pub fn name(&self, i: usize) -> &str {
+    pub(super) fn name(&self, i: usize) -> &str {
         self.names.get(i).map(String::as_str).unwrap_or("?")
     }
 }
 
 /// One data line split into fields, checked against the header width.
 #[derive(Debug)]
-pub struct Row<'a> {
+pub(super) struct Row<'a> {
     fields: Vec<&'a str>,
     line: usize,
 }
@@ -67,7 +67,7 @@ pub struct Row<'a> {
 impl<'a> Row<'a> {
     /// Splits `text` at `sep`; the field count must match the header's
     /// (a trailing separator, as VISSIM writes, may add one empty field).
-    pub fn parse(
+    pub(super) fn parse(
         text: &'a str,
         sep: char,
         line: usize,
@@ -88,12 +88,12 @@ impl<'a> Row<'a> {
     }
 
     /// The raw text of column `i`.
-    pub fn text(&self, i: usize) -> &'a str {
+    pub(super) fn text(&self, i: usize) -> &'a str {
         self.fields.get(i).copied().unwrap_or("")
     }
 
     /// Column `i` as a finite number.
-    pub fn f64(&self, i: usize, header: &Header) -> Result<f64, TrajectoryError> {
+    pub(super) fn f64(&self, i: usize, header: &Header) -> Result<f64, TrajectoryError> {
         let t = self.text(i);
         match t.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
@@ -102,7 +102,7 @@ impl<'a> Row<'a> {
     }
 
     /// Column `i` as a vehicle number.
-    pub fn id(&self, i: usize, header: &Header) -> Result<u32, TrajectoryError> {
+    pub(super) fn id(&self, i: usize, header: &Header) -> Result<u32, TrajectoryError> {
         self.text(i)
             .parse::<u32>()
             .map_err(|_| self.bad(i, header, "a vehicle number (0 ..= 4294967295)"))
@@ -110,7 +110,7 @@ impl<'a> Row<'a> {
 
     /// Optional column as a number, `default` when the file has no such
     /// column.
-    pub fn f64_or(
+    pub(super) fn f64_or(
         &self,
         i: Option<usize>,
         header: &Header,
@@ -120,7 +120,7 @@ impl<'a> Row<'a> {
     }
 
     /// An error naming this line and column.
-    pub fn bad(&self, i: usize, header: &Header, wanted: &'static str) -> TrajectoryError {
+    pub(super) fn bad(&self, i: usize, header: &Header, wanted: &'static str) -> TrajectoryError {
         TrajectoryError::BadValue {
             line: self.line,
             column: header.name(i).to_string(),
@@ -130,7 +130,7 @@ impl<'a> Row<'a> {
     }
 
     /// The line number.
-    pub fn line(&self) -> usize {
+    pub(super) fn line(&self) -> usize {
         self.line
     }
 }

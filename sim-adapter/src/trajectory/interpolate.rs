@@ -5,7 +5,7 @@ use super::Sample;
 /// The state at `time_s`: a sample itself at its own time, linear between
 /// neighbours (heading along the shorter way round), `None` outside the
 /// recording.
-pub fn sample_at(samples: &[Sample], time_s: f64) -> Option<Sample> {
+pub(super) fn sample_at(samples: &[Sample], time_s: f64) -> Option<Sample> {
     let first = samples.first()?;
     let last = samples.last()?;
     if !(time_s >= first.time_s && time_s <= last.time_s) {
@@ -39,7 +39,7 @@ pub fn sample_at(samples: &[Sample], time_s: f64) -> Option<Sample> {
 /// Fills headings that were not recorded from the direction of motion
 /// towards the next sample (the previous one's for the last, or while
 /// standing).
-pub fn headings_from_motion(samples: &mut [Sample]) {
+pub(super) fn headings_from_motion(samples: &mut [Sample]) {
     let n = samples.len();
     let mut last_deg = 0.0;
     let dirs: Vec<Option<f64>> = (0..n)
