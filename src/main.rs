@@ -4,14 +4,14 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod air_cmd;
-mod bench;
+mod bench_cmd;
 mod bridge_cmd;
 mod decode;
 mod encode;
 mod input;
 mod logging;
 mod record;
-mod rehearse;
+mod rehearse_cmd;
 mod replay;
 mod simulate;
 mod vehicle_cmd;
@@ -48,9 +48,9 @@ enum Command {
     /// The radio between RSU and OBU as an impairment stage: delay, jitter, loss in bursts, duplication, reordering.
     Air(air_cmd::AirArgs),
     /// The field on one machine: bridge → RSU → air → OBU → head unit → CAN → car model, and the car's BSM back, each on its own 127.0.0.x.
-    Rehearse(rehearse::RehearseArgs),
+    Rehearse(rehearse_cmd::RehearseArgs),
     /// The paper's bench test, closed loop on one machine: simulator, bridge, head unit and car model over MQTT, baseline vs VD.
-    Bench(bench::BenchArgs),
+    Bench(bench_cmd::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -75,9 +75,9 @@ fn main() -> ExitCode {
         Command::Record(args) => record::run(args),
         Command::Bridge(args) => bridge_cmd::run(args),
         Command::Vehicle(args) => vehicle_cmd::run(args),
-        Command::Bench(args) => bench::run(args),
+        Command::Bench(args) => bench_cmd::run(args),
         Command::Air(args) => air_cmd::run(args),
-        Command::Rehearse(args) => rehearse::run(args),
+        Command::Rehearse(args) => rehearse_cmd::run(args),
     };
     match result {
         Ok(code) => code,

@@ -8,8 +8,3 @@ pub fn unix_us() -> i64 {
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_micros() as i64)
 }
-
-/// Milliseconds since the Unix epoch (0 if the clock is before 1970).
-pub fn unix_ms() -> i64 {
-    unix_us() / 1000
-}

@@ -36,6 +36,19 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ),
     ("car", &["j2735", "controller", "geodesy"]),
     ("vehicle", &["car", "j2735", "transport"]),
+    (
+        "bench",
+        &[
+            "air",
+            "bridge",
+            "corridor",
+            "j2735",
+            "recordings",
+            "sim_adapter",
+            "transport",
+            "vehicle",
+        ],
+    ),
 ];
 
 /// The crates that think: no runtime, no network library below them.
@@ -257,6 +270,7 @@ const CAR_PARTS: &[&str] = &["HeadUnit::new(", "SafetyLayer::new(", "HeadUnitCan
 /// parts by hand.
 const OUTSIDE_CAR: &[&str] = &[
     "src",
+    "bench",
     "tests",
     "vehicle",
     "bridge",

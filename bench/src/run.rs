@@ -28,11 +28,11 @@ use transport::{topics, MqttLink, MqttOptions, MqttUrl};
 use vehicle::geodesy::GeoOrigin;
 
 /// Where the run's frames are recorded.
-pub type Recorder = bridge::Recorder;
+pub(crate) type Recorder = bridge::Recorder;
 
 /// Messages per hop.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct HopCounts {
+pub(crate) struct HopCounts {
     /// Published.
     pub sent: u64,
     /// Received by the other side.
@@ -43,7 +43,7 @@ pub struct HopCounts {
 
 /// Latencies of a run.
 #[derive(Debug, Clone, Default)]
-pub struct RunLatency {
+pub(crate) struct RunLatency {
     /// Bridge publish → car receive (virtual vehicles' BSMs).
     pub bridge_to_car: HopLatency,
     /// Car publish → bridge receive (the car's BSM).
@@ -57,7 +57,7 @@ pub struct RunLatency {
 
 /// What one run produced.
 #[derive(Debug)]
-pub struct RunOutcome {
+pub(crate) struct RunOutcome {
     /// The car reached the end of the route.
     pub car_finished: bool,
     /// The car's figures per zone and for the corridor.
@@ -85,7 +85,7 @@ pub struct RunOutcome {
 }
 
 /// What a run needs.
-pub struct RunInput<'a> {
+pub(crate) struct RunInput<'a> {
     /// The bench config.
     pub config: &'a BenchConfig,
     /// The scenario (its warm-up already set to the bench's).
@@ -120,7 +120,7 @@ fn link_options() -> MqttOptions {
 }
 
 /// Runs one closed loop.
-pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
+pub(crate) async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     let c = input.config;
     let scenario = input.scenario;
     let mode = match input.driver {

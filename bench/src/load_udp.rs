@@ -37,9 +37,9 @@
 
 use super::cpu::CpuWindow;
 use super::{bsm_of, write_report, LoadReport, Rates, Transport, RATE_HZ, SLICES_PER_STEP};
-use crate::bench::config::BenchConfig;
-use crate::bench::latency::HopLatency;
-use crate::bench::route::car_route;
+use crate::config::BenchConfig;
+use crate::latency::HopLatency;
+use crate::route::car_route;
 use anyhow::Context;
 use serde::Serialize;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -71,7 +71,7 @@ const CAN_LOG: &str = "load-can.log";
 
 /// The UDP receiving side's counters (`load.json` → `udp`).
 #[derive(Debug, Clone, Default, Serialize)]
-pub struct UdpDetails {
+pub(crate) struct UdpDetails {
     /// Sends that failed (counted neither as sent nor as dropped).
     pub send_errors: u64,
     /// Datagrams the receiver took in, dropped ones included.
@@ -397,7 +397,7 @@ fn drops_in(table: &str, port: u16) -> Option<u64> {
 
 /// Runs the UDP load test for `duration_s` wall seconds and writes
 /// `load.json` (and the head unit's `load-can.log`) into `out`.
-pub async fn run(
+pub(crate) async fn run(
     config: &BenchConfig,
     vehicles: usize,
     duration_s: f64,

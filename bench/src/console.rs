@@ -1,7 +1,9 @@
-//! The console summary at the end of a bench run or a load test.
+//! The console summaries: at the end of a bench run or a load test, and
+//! `vrbridge simulate`'s text report ([`write_simulation`]).
 
 use super::load::{LoadReport, Transport};
 use super::summary::{ByStretch, Summary};
+use corridor::{Mode, SimReport};
 
 fn cell(x: Option<f64>, width: usize, decimals: usize) -> String {
     match x {
@@ -15,7 +17,7 @@ fn get(m: &ByStretch, k: &str) -> Option<f64> {
 }
 
 /// Prints the comparison table, latencies and counts.
-pub fn print_summary(s: &Summary) {
+pub(crate) fn print_summary(s: &Summary) {
     println!(
         "vrbridge bench — broker {}{}",
         s.broker,
@@ -69,7 +71,7 @@ pub fn print_summary(s: &Summary) {
 }
 
 /// Prints a load test's figures.
-pub fn print_load(r: &LoadReport) {
+pub(crate) fn print_load(r: &LoadReport) {
     match r.transport {
         Transport::Mqtt => print_load_mqtt(r),
         Transport::Udp => print_load_udp(r),
@@ -155,4 +157,75 @@ fn print_load_udp(r: &LoadReport) {
             u.slices_sent
         );
     }
+}
+
+/// Writes the simulator's report as text: the run, the vehicles measured,
+/// travel time, MPGe, energy and stops per zone and for the corridor, the
+/// safety counters and, in optimal mode, the controller's.
+pub fn write_simulation(
+    out: &mut impl std::io::Write,
+    r: &SimReport,
+    wall_s: f64,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "{} — {} mode, penetration {:.2}, seed {}, {:.0} s simulated in {:.2} s ({:.0}x real time)",
+        r.scenario,
+        r.mode.as_str(),
+        r.penetration,
+        r.seed,
+        r.duration_s,
+        wall_s,
+        r.duration_s / wall_s.max(1e-9)
+    )?;
+    writeln!(
+        out,
+        "vehicles: {} entered, {} test-route vehicles measured (entered after the {:.0} s warm-up and completed)",
+        r.vehicles_entered, r.vehicles_completed, r.warmup_s
+    )?;
+    writeln!(
+        out,
+        "{:<12} {:>14} {:>10} {:>14} {:>8}",
+        "zone", "travel time s", "MPGe", "kWh/vehicle", "stops"
+    )?;
+    for z in &r.zones {
+        writeln!(
+            out,
+            "{:<12} {:>14.2} {:>10.1} {:>14.4} {:>8.2}",
+            z.name, z.travel_time_s, z.mpge, z.energy_kwh_per_vehicle, z.stops_per_vehicle
+        )?;
+    }
+    writeln!(
+        out,
+        "{:<12} {:>14.2} {:>10.1} {:>14.4} {:>8.2}",
+        "corridor",
+        r.travel_time_s.get("corridor").unwrap_or(f64::NAN),
+        r.mpge.get("corridor").unwrap_or(f64::NAN),
+        r.energy_kwh_per_vehicle,
+        r.stops_per_vehicle
+    )?;
+    writeln!(
+        out,
+        "collisions: {}   CAV bound violations: {} (speed>max {}, speed<min {}, accel>max {}, decel>max {})",
+        r.collisions,
+        r.constraint_violations,
+        r.violations.speed_above_max,
+        r.violations.speed_below_min,
+        r.violations.accel_above_max,
+        r.violations.accel_below_min
+    )?;
+    let c = &r.controller;
+    if r.mode == Mode::Optimal {
+        writeln!(
+            out,
+            "controller: {} plans, {} merge times moved later, {} capped by v_min, {} safety interventions, {} replans, {} entries without a plan",
+            c.plans,
+            c.merge_times_moved_later,
+            c.merge_times_capped_by_v_min,
+            c.safety_interventions,
+            c.replans,
+            c.plan_failures
+        )?;
+    }
+    Ok(())
 }

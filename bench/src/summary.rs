@@ -9,11 +9,11 @@ use std::collections::BTreeMap;
 
 /// Figures keyed by stretch name (zones, then `corridor`); `null` where the
 /// car did not cross a stretch.
-pub type ByStretch = BTreeMap<String, Option<f64>>;
+pub(crate) type ByStretch = BTreeMap<String, Option<f64>>;
 
 /// Travel time and MPGe of one run.
 #[derive(Debug, Clone, Serialize)]
-pub struct Figures {
+pub(crate) struct Figures {
     /// Seconds per stretch.
     pub travel_time_s: ByStretch,
     /// MPGe per stretch.
@@ -22,7 +22,7 @@ pub struct Figures {
 
 /// Baseline, VD, and the improvement.
 #[derive(Debug, Clone, Serialize)]
-pub struct Comparison {
+pub(crate) struct Comparison {
     /// Human-driven.
     pub baseline: Figures,
     /// Under the VD controller.
@@ -34,7 +34,7 @@ pub struct Comparison {
 
 /// Per-hop latency, milliseconds.
 #[derive(Debug, Clone, Serialize)]
-pub struct Latencies {
+pub(crate) struct Latencies {
     /// Bridge → broker → car.
     pub bridge_to_car: LatencyMs,
     /// Car → broker → bridge.
@@ -47,7 +47,7 @@ pub struct Latencies {
 
 /// Message counts.
 #[derive(Debug, Clone, Serialize)]
-pub struct Messages {
+pub(crate) struct Messages {
     /// Published on both hops, both runs.
     pub sent: u64,
     /// Received on time on both hops, both runs.
@@ -62,7 +62,7 @@ pub struct Messages {
 
 /// One run's extra detail.
 #[derive(Debug, Clone, Serialize)]
-pub struct RunDetail {
+pub(crate) struct RunDetail {
     /// Simulated seconds after the warm-up.
     pub simulated_s: f64,
     /// Wall seconds.
@@ -83,7 +83,7 @@ pub struct RunDetail {
 
 /// The whole file.
 #[derive(Debug, Clone, Serialize)]
-pub struct Summary {
+pub(crate) struct Summary {
     /// Broker URL used.
     pub broker: String,
     /// Paced at the wall clock.
@@ -145,7 +145,7 @@ fn traffic_figures(r: &corridor::SimReport) -> Figures {
 
 /// Percent change, positive when `new` is better: lower for times
 /// (`lower_is_better`), higher for MPGe.
-pub fn improvement_percent(
+pub(crate) fn improvement_percent(
     old: Option<f64>,
     new: Option<f64>,
     lower_is_better: bool,
@@ -191,7 +191,12 @@ fn hops(r: &RunOutcome) -> BTreeMap<String, HopCounts> {
 }
 
 /// The summary of a baseline and an optimal run.
-pub fn build(broker: &str, realtime: bool, baseline: &RunOutcome, optimal: &RunOutcome) -> Summary {
+pub(crate) fn build(
+    broker: &str,
+    realtime: bool,
+    baseline: &RunOutcome,
+    optimal: &RunOutcome,
+) -> Summary {
     let mut lat = [
         HopLatency::default(),
         HopLatency::default(),

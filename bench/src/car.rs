@@ -16,7 +16,7 @@ use vehicle::{CarComputer, CarTime, FrameIntake};
 /// Who drives the car.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum CarDriver {
+pub(crate) enum CarDriver {
     /// The head unit's VD controller through the safety layer.
     Optimal,
     /// A human: the simulator's human model, seeing the traffic through
@@ -29,7 +29,7 @@ const LIMIT_TOLERANCE_MPS: f64 = 1.0;
 
 /// Counters of the car's side.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct CarCounters {
+pub(crate) struct CarCounters {
     /// Frames received.
     pub frames_in: u64,
     /// Frames that did not decode as a BSM.
@@ -67,7 +67,7 @@ pub struct CarCounters {
 
 /// One integration step of the plant, for the trip meter and the plots.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CarSample {
+pub(crate) struct CarSample {
     /// End of the step, simulation seconds.
     pub time_s: f64,
     /// Step length, seconds.
@@ -84,7 +84,7 @@ pub struct CarSample {
 
 /// Everything the car needs to start.
 #[derive(Debug, Clone)]
-pub struct CarSetup {
+pub(crate) struct CarSetup {
     /// The route (the simulator's test route).
     pub route: Route,
     /// Who drives.
@@ -105,7 +105,7 @@ pub struct CarSetup {
 
 /// The car: the car computer and the plant it commands.
 #[derive(Debug)]
-pub struct Car {
+pub(crate) struct Car {
     setup: CarSetup,
     computer: CarComputer,
     plant: Plant,
@@ -119,7 +119,7 @@ fn at(unix_ms: i64) -> CarTime {
 
 impl Car {
     /// A car at its start, not yet heard from.
-    pub fn new(setup: CarSetup) -> anyhow::Result<Car> {
+    pub(crate) fn new(setup: CarSetup) -> anyhow::Result<Car> {
         let mut computer = CarComputer::new(vehicle::CarSetup {
             route: setup.route.clone(),
             control: setup.control,
@@ -146,22 +146,22 @@ impl Car {
     }
 
     /// Its TemporaryID.
-    pub fn temporary_id(&self) -> [u8; 4] {
+    pub(crate) fn temporary_id(&self) -> [u8; 4] {
         self.computer.temporary_id()
     }
 
     /// Distance along the route, metres.
-    pub fn distance_m(&self) -> f64 {
+    pub(crate) fn distance_m(&self) -> f64 {
         self.plant.state().distance_m
     }
 
     /// Speed, m/s.
-    pub fn speed_mps(&self) -> f64 {
+    pub(crate) fn speed_mps(&self) -> f64 {
         self.plant.state().speed_mps
     }
 
     /// Counters so far.
-    pub fn counters(&self) -> CarCounters {
+    pub(crate) fn counters(&self) -> CarCounters {
         let s = self.computer.stats();
         CarCounters {
             frames_in: s.frames_in,
@@ -178,12 +178,12 @@ impl Car {
     }
 
     /// True once past the end of the route.
-    pub fn finished(&self) -> bool {
+    pub(crate) fn finished(&self) -> bool {
         self.distance_m() >= self.setup.route.length_m()
     }
 
     /// Takes in one received frame (a virtual vehicle's BSM) at `now_ms`.
-    pub fn on_frame(&mut self, frame: &[u8], now_ms: i64) {
+    pub(crate) fn on_frame(&mut self, frame: &[u8], now_ms: i64) {
         // The head unit's intake: too old, from the future or untimed is
         // dropped before the traffic view and the watchdog, and before
         // the human sees it.
@@ -196,7 +196,7 @@ impl Car {
 
     /// The car's GPS receiver reports at `unix_ms`: the plant's NMEA,
     /// parsed back as the head unit would read it from the serial port.
-    pub fn gps(&mut self, unix_ms: i64) {
+    pub(crate) fn gps(&mut self, unix_ms: i64) {
         let mut bytes = Vec::new();
         for sentence in self.plant.nmea(&self.setup.route, unix_ms) {
             bytes.extend_from_slice(sentence.as_bytes());
@@ -207,7 +207,7 @@ impl Car {
 
     /// Drives from `start_ms` for `cycles` control cycles of `cycle_ms`;
     /// `start_s` is the simulation time at `start_ms`.
-    pub fn drive(
+    pub(crate) fn drive(
         &mut self,
         start_s: f64,
         start_ms: i64,
@@ -296,7 +296,7 @@ impl Car {
 
     /// The car's own BSM at `now_ms`, encoded. The human baseline sends no
     /// coordination data (an untagged BSM, like any connected car).
-    pub fn own_frame(&mut self, now_ms: i64) -> Option<Vec<u8>> {
+    pub(crate) fn own_frame(&mut self, now_ms: i64) -> Option<Vec<u8>> {
         self.computer.own_bsm(at(now_ms))
     }
 }
@@ -304,7 +304,7 @@ impl Car {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::route::car_route;
+    use crate::route::car_route;
     use corridor::Scenario;
     use j2735::Bsm;
     use vehicle::geodesy::GeoOrigin;

@@ -42,7 +42,7 @@ struct YieldLine {
 
 /// The human driving the baseline car.
 #[derive(Debug, Clone)]
-pub struct HumanCar {
+pub(crate) struct HumanCar {
     spec: HumanSpec,
     route: Route,
     lines: Vec<YieldLine>,
@@ -56,7 +56,7 @@ pub struct HumanCar {
 impl HumanCar {
     /// The scenario's human driver for its test route `route` (built from
     /// the scenario, see `car_route`; the approaches are placed at its origin).
-    pub fn new(scenario: &Scenario, route: Route, seed: u64) -> anyhow::Result<HumanCar> {
+    pub(crate) fn new(scenario: &Scenario, route: Route, seed: u64) -> anyhow::Result<HumanCar> {
         let origin = *route.origin();
         let h = &scenario.human;
         let mut lines = Vec::new();
@@ -107,7 +107,7 @@ impl HumanCar {
 
     /// Takes in a virtual vehicle's BSM received at `now_ms`: is it coming
     /// up a priority approach?
-    pub fn on_bsm(&mut self, bsm: &j2735::Bsm, now_ms: i64) {
+    pub(crate) fn on_bsm(&mut self, bsm: &j2735::Bsm, now_ms: i64) {
         let (Some(lat), Some(lon), Some(v)) = (bsm.latitude_deg, bsm.longitude_deg, bsm.speed_mps)
         else {
             return;
@@ -135,7 +135,7 @@ impl HumanCar {
 
     /// Starts a simulator step: a fresh noise draw (as the simulator draws
     /// one per step for its own drivers), stale priority vehicles forgotten.
-    pub fn begin_step(&mut self, v_mps: f64, now_ms: i64) {
+    pub(crate) fn begin_step(&mut self, v_mps: f64, now_ms: i64) {
         if self.spec.model == HumanModel::W99 {
             self.noise = W99Noise::draw(&mut self.rng, v_mps);
         }
@@ -149,7 +149,7 @@ impl HumanCar {
     /// `d_m` along its route doing `v_mps`, `ahead` the vehicle
     /// ahead in its lane, `lane` every vehicle in it (for the room beyond a
     /// yield line).
-    pub fn accel(
+    pub(crate) fn accel(
         &mut self,
         d_m: f64,
         v_mps: f64,
@@ -229,7 +229,7 @@ impl HumanCar {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::route::car_route;
+    use crate::route::car_route;
     use vehicle::geodesy::GeoOrigin;
 
     const ORIGIN: GeoOrigin = GeoOrigin {

@@ -7,7 +7,7 @@ use vehicle::geodesy::GeoOrigin;
 use vehicle::route::{Route, RouteConfig, SpeedLimit, Zone, ZoneRelation};
 
 /// The test route of `scenario` as the head unit's route, placed at `origin`.
-pub fn car_route(scenario: &Scenario, origin: GeoOrigin) -> anyhow::Result<Route> {
+pub(crate) fn car_route(scenario: &Scenario, origin: GeoOrigin) -> anyhow::Result<Route> {
     let speed_limits: Vec<SpeedLimit> = scenario
         .route
         .speed_limits

@@ -18,7 +18,7 @@ struct Span {
 
 /// Travel time and MPGe of one stretch; `None` until the car has crossed it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct SpanFigures {
+pub(crate) struct SpanFigures {
     /// Stretch name (`on_ramp`, `srz`, `roundabout`, `corridor`).
     pub name: String,
     /// Seconds from entry to exit.
@@ -29,7 +29,7 @@ pub struct SpanFigures {
 
 /// Accumulates the car's trip.
 #[derive(Debug, Clone)]
-pub struct TripMeter {
+pub(crate) struct TripMeter {
     energy: EnergyModel,
     spans: Vec<Span>,
 }
@@ -37,7 +37,7 @@ pub struct TripMeter {
 impl TripMeter {
     /// A meter over `zones` (name, control-zone start, merging-zone exit)
     /// and the corridor from `start_m` to `end_m`.
-    pub fn new(
+    pub(crate) fn new(
         energy: EnergyModel,
         zones: &[(String, f64, f64)],
         start_m: f64,
@@ -67,7 +67,15 @@ impl TripMeter {
 
     /// One step of `dt_s` ending at `time_s`, from `d0_m`/`v0_mps` to
     /// `d1_m`/`v1_mps`. Crossings are interpolated within the step.
-    pub fn step(&mut self, time_s: f64, dt_s: f64, d0_m: f64, v0_mps: f64, d1_m: f64, v1_mps: f64) {
+    pub(crate) fn step(
+        &mut self,
+        time_s: f64,
+        dt_s: f64,
+        d0_m: f64,
+        v0_mps: f64,
+        d1_m: f64,
+        v1_mps: f64,
+    ) {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
@@ -97,12 +105,12 @@ impl TripMeter {
     }
 
     /// True once the car has left the corridor.
-    pub fn finished(&self) -> bool {
+    pub(crate) fn finished(&self) -> bool {
         self.spans.last().is_some_and(|s| s.exit.is_some())
     }
 
     /// The figures so far.
-    pub fn figures(&self) -> Vec<SpanFigures> {
+    pub(crate) fn figures(&self) -> Vec<SpanFigures> {
         let last = self.spans.len() - 1;
         self.spans
             .iter()

@@ -1,10 +1,14 @@
-//! The bench's plots, SVG and PNG: the car's speed against distance,
-//! baseline vs VD (the paper's field-test figure); the virtual vehicles'
-//! speed profiles per run; latency histograms end to end and per hop.
+//! The plots, SVG and PNG, of the bench and of `vrbridge simulate --plot`.
+//! The bench's: the car's speed against distance, baseline vs VD (the
+//! paper's field-test figure); the virtual vehicles' speed profiles per run;
+//! latency histograms end to end and per hop. The simulator's
+//! ([`speed_profiles`]): every measured vehicle's speed against distance,
+//! control and merging zones shaded, like the paper's figures.
 
 use super::latency::HopLatency;
 use super::run::RunOutcome;
 use anyhow::Context;
+use corridor::{SimReport, SpeedTraces};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -17,10 +21,26 @@ const FONT_CANDIDATES: [&str; 3] = [
     "/usr/share/fonts/dejavu/DejaVuSans.ttf",
 ];
 
-const WIDTH_PX: u32 = 1000;
-const HEIGHT_PX: u32 = 500;
+/// The bench's plots, pixels.
+const BENCH_SIZE_PX: (u32, u32) = (1000, 500);
+/// The simulator's speed profiles, pixels.
+const SIMULATE_SIZE_PX: (u32, u32) = (1200, 600);
 
-/// Registers a font for plot text once; false when none is found.
+/// A control zone's shade (the bench shades control and merging zone alike).
+const CONTROL_ZONE: RGBColor = RGBColor(70, 130, 220);
+/// A merging zone's shade in the simulator's plots.
+const MERGING_ZONE: RGBColor = RGBColor(240, 140, 40);
+
+/// Registers a font for plot text once; false when none is found (and a
+/// warning said so on stderr, once per plot set).
+fn labels_font() -> bool {
+    let labels = load_font();
+    if !labels {
+        eprintln!("warning: no font found (install fonts-dejavu-core or set VRBRIDGE_FONT): plots without text");
+    }
+    labels
+}
+
 fn load_font() -> bool {
     static LOADED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *LOADED.get_or_init(|| {
@@ -46,7 +66,24 @@ struct Line<'a> {
     label: &'a str,
     color: RGBColor,
     alpha: f64,
+    width_px: u32,
     points: Vec<(f64, f64)>,
+}
+
+/// A shaded span on x, full height.
+#[derive(Clone, Copy)]
+struct Span {
+    from: f64,
+    to: f64,
+    color: RGBColor,
+    alpha: f64,
+}
+
+/// A label at a point of the chart (drawn only when a font was found).
+struct Label {
+    text: String,
+    at: (f64, f64),
+    size_px: u32,
 }
 
 struct Chart<'a> {
@@ -55,11 +92,18 @@ struct Chart<'a> {
     y_desc: &'a str,
     x_max: f64,
     y_max: f64,
-    /// (from, to) shaded spans on x.
-    spans: Vec<(f64, f64)>,
+    size_px: (u32, u32),
+    y_label_area_px: u32,
+    /// y tick labels with as many decimals as the scale needs (one for
+    /// speeds, none for counts); plotters' own otherwise.
+    y_decimals: bool,
+    /// Shaded spans, under everything else.
+    spans: Vec<Span>,
     lines: Vec<Line<'a>>,
     /// Bars (x start, width, height) instead of lines.
     bars: Vec<(f64, f64, f64)>,
+    /// Labels, over everything else.
+    labels: Vec<Label>,
 }
 
 fn draw<DB: DrawingBackend>(
@@ -78,16 +122,16 @@ where
         builder
             .caption(c.title, ("sans-serif", 20))
             .x_label_area_size(45)
-            .y_label_area_size(75);
+            .y_label_area_size(c.y_label_area_px);
     }
     let mut chart = builder
         .build_cartesian_2d(0.0..c.x_max.max(1e-9), 0.0..c.y_max.max(1e-9))
         .map_err(err)?;
-    for (a, b) in &c.spans {
+    for s in &c.spans {
         chart
             .draw_series(std::iter::once(Rectangle::new(
-                [(*a, 0.0), (*b, c.y_max)],
-                RGBColor(70, 130, 220).mix(0.15).filled(),
+                [(s.from, 0.0), (s.to, c.y_max)],
+                s.color.mix(s.alpha).filled(),
             )))
             .map_err(err)?;
     }
@@ -101,9 +145,10 @@ where
     };
     let mut mesh = chart.configure_mesh();
     if labels {
-        mesh.x_desc(c.x_desc)
-            .y_desc(c.y_desc)
-            .y_label_formatter(&y_label);
+        mesh.x_desc(c.x_desc).y_desc(c.y_desc);
+        if c.y_decimals {
+            mesh.y_label_formatter(&y_label);
+        }
     } else {
         mesh.x_labels(0).y_labels(0);
     }
@@ -122,7 +167,7 @@ where
         let series = chart
             .draw_series(LineSeries::new(
                 l.points.iter().copied(),
-                color.stroke_width(2),
+                color.stroke_width(l.width_px),
             ))
             .map_err(err)?;
         if labels && !l.label.is_empty() {
@@ -141,49 +186,167 @@ where
             .draw()
             .map_err(err)?;
     }
+    if labels {
+        for l in &c.labels {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    l.text.clone(),
+                    l.at,
+                    ("sans-serif", l.size_px),
+                )))
+                .map_err(err)?;
+        }
+    }
     root.present().map_err(err)?;
     Ok(())
 }
 
-/// Writes `stem.svg` and `stem.png`; returns the SVG's path.
+/// What every bench chart shares; each sets its title, axes and content.
+const BENCH_CHART: Chart<'static> = Chart {
+    title: "",
+    x_desc: "",
+    y_desc: "",
+    x_max: 0.0,
+    y_max: 0.0,
+    size_px: BENCH_SIZE_PX,
+    y_label_area_px: 75,
+    y_decimals: true,
+    spans: Vec::new(),
+    lines: Vec::new(),
+    bars: Vec::new(),
+    labels: Vec::new(),
+};
+
 /// Which of a run's latencies a histogram shows.
 type HopOf = fn(&RunOutcome) -> &HopLatency;
 
-fn write_pair(dir: &Path, stem: &str, c: &Chart, labels: bool) -> anyhow::Result<PathBuf> {
+/// Writes `stem.svg` and `stem.png`; returns their paths.
+fn write_pair(
+    dir: &Path,
+    stem: &str,
+    c: &Chart,
+    labels: bool,
+) -> anyhow::Result<(PathBuf, PathBuf)> {
     let svg = dir.join(format!("{stem}.svg"));
     let png = dir.join(format!("{stem}.png"));
     {
-        let root = SVGBackend::new(&svg, (WIDTH_PX, HEIGHT_PX)).into_drawing_area();
+        let root = SVGBackend::new(&svg, c.size_px).into_drawing_area();
         draw(&root, c, labels).with_context(|| format!("drawing {}", svg.display()))?;
     }
     {
-        let root = BitMapBackend::new(&png, (WIDTH_PX, HEIGHT_PX)).into_drawing_area();
+        let root = BitMapBackend::new(&png, c.size_px).into_drawing_area();
         draw(&root, c, labels).with_context(|| format!("drawing {}", png.display()))?;
     }
-    Ok(svg)
+    Ok((svg, png))
 }
 
 fn v_max_of<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> f64 {
     (points.map(|p| p.1).fold(20.0_f64, f64::max) * 1.05).ceil()
 }
 
-/// Writes every plot into `dir`; returns the SVGs (for the HTML report).
-pub fn write(
+/// Writes `speed-<mode>-seed<N>.svg` and `.png` into `dir` (made if
+/// missing): every measured vehicle's speed against distance along the
+/// test route, control zones shaded blue and merging zones orange.
+pub fn speed_profiles(
+    dir: &Path,
+    report: &SimReport,
+    traces: &SpeedTraces,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let labels = labels_font();
+    let stem = format!("speed-{}-seed{}", report.mode.as_str(), report.seed);
+    let title = format!(
+        "{} — {} (seed {}): speed profiles of {} test-route vehicles",
+        report.scenario,
+        report.mode.as_str(),
+        report.seed,
+        traces.vehicles.len()
+    );
+    let y_max = traces
+        .vehicles
+        .iter()
+        .flat_map(|v| v.points.iter().map(|p| f64::from(p[1])))
+        .fold(20.0_f64, f64::max)
+        .ceil();
+    let chart = Chart {
+        title: &title,
+        x_desc: "distance along the test route [m]",
+        y_desc: "speed [m/s]",
+        x_max: traces.route_length_m,
+        y_max,
+        size_px: SIMULATE_SIZE_PX,
+        y_label_area_px: 55,
+        y_decimals: false,
+        spans: traces
+            .zones
+            .iter()
+            .flat_map(|z| {
+                [
+                    Span {
+                        from: z.control_zone_start_m,
+                        to: z.merging_zone_start_m,
+                        color: CONTROL_ZONE,
+                        alpha: 0.18,
+                    },
+                    Span {
+                        from: z.merging_zone_start_m,
+                        to: z.merging_zone_end_m,
+                        color: MERGING_ZONE,
+                        alpha: 0.25,
+                    },
+                ]
+            })
+            .collect(),
+        lines: traces
+            .vehicles
+            .iter()
+            .map(|v| Line {
+                label: "",
+                color: RGBColor(20, 20, 60),
+                alpha: 0.35,
+                width_px: 1,
+                points: v
+                    .points
+                    .iter()
+                    .map(|p| (f64::from(p[0]), f64::from(p[1])))
+                    .collect(),
+            })
+            .collect(),
+        bars: Vec::new(),
+        labels: traces
+            .zones
+            .iter()
+            .map(|z| Label {
+                text: z.name.clone(),
+                at: (z.control_zone_start_m + 3.0, y_max * 0.97),
+                size_px: 14,
+            })
+            .collect(),
+    };
+    let (svg, png) = write_pair(dir, &stem, &chart, labels)?;
+    Ok(vec![svg, png])
+}
+
+/// Writes every plot of a bench run into `dir`; returns the SVGs (for the
+/// HTML report).
+pub(crate) fn write(
     dir: &Path,
     baseline: &RunOutcome,
     optimal: &RunOutcome,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let labels = load_font();
-    if !labels {
-        eprintln!("warning: no font found (install fonts-dejavu-core or set VRBRIDGE_FONT): plots without text");
-    }
+    let labels = labels_font();
     let traces = optimal.traces.as_ref().or(baseline.traces.as_ref());
     let route_m = traces.map_or(1500.0, |t| t.route_length_m);
-    let spans: Vec<(f64, f64)> = traces
+    let spans: Vec<Span> = traces
         .map(|t| {
             t.zones
                 .iter()
-                .map(|z| (z.control_zone_start_m, z.merging_zone_end_m))
+                .map(|z| Span {
+                    from: z.control_zone_start_m,
+                    to: z.merging_zone_end_m,
+                    color: CONTROL_ZONE,
+                    alpha: 0.15,
+                })
                 .collect()
         })
         .unwrap_or_default();
@@ -193,6 +356,7 @@ pub fn write(
         label,
         color,
         alpha: 1.0,
+        width_px: 2,
         points: r.car_trace.iter().map(|p| (p[0], p[1])).collect(),
     };
     let lines = vec![
@@ -213,9 +377,11 @@ pub fn write(
             spans: spans.clone(),
             lines,
             bars: Vec::new(),
+            ..BENCH_CHART
         },
         labels,
-    )?);
+    )?
+    .0);
 
     for (r, stem, title) in [
         (
@@ -237,6 +403,7 @@ pub fn write(
                 label: "",
                 color: RGBColor(20, 20, 60),
                 alpha: 0.35,
+                width_px: 2,
                 points: v
                     .points
                     .iter()
@@ -245,21 +412,25 @@ pub fn write(
             })
             .collect();
         let y_max = v_max_of(lines.iter().flat_map(|l| l.points.iter()));
-        files.push(write_pair(
-            dir,
-            stem,
-            &Chart {
-                title,
-                x_desc: "distance along the test route [m]",
-                y_desc: "speed [m/s]",
-                x_max: t.route_length_m,
-                y_max,
-                spans: spans.clone(),
-                lines,
-                bars: Vec::new(),
-            },
-            labels,
-        )?);
+        files.push(
+            write_pair(
+                dir,
+                stem,
+                &Chart {
+                    title,
+                    x_desc: "distance along the test route [m]",
+                    y_desc: "speed [m/s]",
+                    x_max: t.route_length_m,
+                    y_max,
+                    spans: spans.clone(),
+                    lines,
+                    bars: Vec::new(),
+                    ..BENCH_CHART
+                },
+                labels,
+            )?
+            .0,
+        );
     }
 
     let hops: [(&str, &str, &str, HopOf); 3] = [
@@ -296,24 +467,28 @@ pub fn write(
         };
         let x_max = last.0 + width;
         let y_max = bins.iter().map(|b| b.1).max().unwrap_or(1) as f64 * 1.1;
-        files.push(write_pair(
-            dir,
-            stem,
-            &Chart {
-                title,
-                x_desc: "latency [ms]",
-                y_desc,
-                x_max,
-                y_max,
-                spans: Vec::new(),
-                lines: Vec::new(),
-                bars: bins
-                    .iter()
-                    .map(|b| (b.0, width * 0.9, b.1 as f64))
-                    .collect(),
-            },
-            labels,
-        )?);
+        files.push(
+            write_pair(
+                dir,
+                stem,
+                &Chart {
+                    title,
+                    x_desc: "latency [ms]",
+                    y_desc,
+                    x_max,
+                    y_max,
+                    spans: Vec::new(),
+                    lines: Vec::new(),
+                    bars: bins
+                        .iter()
+                        .map(|b| (b.0, width * 0.9, b.1 as f64))
+                        .collect(),
+                    ..BENCH_CHART
+                },
+                labels,
+            )?
+            .0,
+        );
     }
     Ok(files)
 }

@@ -1,7 +1,7 @@
 //! CPU time of the whole process over the load test's sending window:
 //! user + system time of every thread (senders, receiver, the embedded
-//! broker when one runs in-process), from `/proc/self/stat`. The root
-//! package has no `libc` dependency, so `getrusage` is not at hand; the
+//! broker when one runs in-process), from `/proc/self/stat`. This crate
+//! has no `libc` dependency, so `getrusage` is not at hand; the
 //! kernel's own per-process tally in `/proc` is the same figure at
 //! clock-tick resolution (10 ms at the usual 100 Hz), which is fine over a
 //! window of seconds.
@@ -12,7 +12,7 @@ use std::time::Instant;
 
 /// CPU use over a window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct CpuUse {
+pub(super) struct CpuUse {
     /// Process CPU time (user + system) over the window, seconds.
     pub cpu_s: f64,
     /// That time as a percentage of one core over the window's wall time
@@ -24,14 +24,14 @@ pub struct CpuUse {
 
 /// A window opened by [`CpuWindow::start`].
 #[derive(Debug, Clone, Copy)]
-pub struct CpuWindow {
+pub(super) struct CpuWindow {
     cpu_s: f64,
     wall: Instant,
 }
 
 impl CpuWindow {
     /// Opens a window now.
-    pub fn start() -> anyhow::Result<CpuWindow> {
+    pub(super) fn start() -> anyhow::Result<CpuWindow> {
         Ok(CpuWindow {
             cpu_s: process_cpu_s()?,
             wall: Instant::now(),
@@ -39,7 +39,7 @@ impl CpuWindow {
     }
 
     /// Closes the window now, for a load of `vehicles` vehicles.
-    pub fn finish(&self, vehicles: usize) -> anyhow::Result<CpuUse> {
+    pub(super) fn finish(&self, vehicles: usize) -> anyhow::Result<CpuUse> {
         let cpu_s = (process_cpu_s()? - self.cpu_s).max(0.0);
         let wall_s = self.wall.elapsed().as_secs_f64().max(1e-9);
         let cpu_percent = 100.0 * cpu_s / wall_s;
@@ -52,7 +52,7 @@ impl CpuWindow {
 }
 
 /// User + system CPU seconds this process has used so far.
-pub fn process_cpu_s() -> anyhow::Result<f64> {
+pub(super) fn process_cpu_s() -> anyhow::Result<f64> {
     let text = std::fs::read_to_string("/proc/self/stat").context("reading /proc/self/stat")?;
     let (utime, stime) = parse_stat(&text).context("/proc/self/stat: no utime and stime fields")?;
     Ok((utime + stime) as f64 / clock_ticks_per_s())
@@ -70,7 +70,10 @@ fn parse_stat(text: &str) -> Option<(u64, u64)> {
     Some((utime, stime))
 }
 
+// The one foreign call of the crate, declared here rather than taking
+// `libc` for one constant.
 #[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
 fn clock_ticks_per_s() -> f64 {
     extern "C" {
         fn sysconf(name: std::os::raw::c_int) -> std::os::raw::c_long;

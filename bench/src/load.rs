@@ -38,7 +38,7 @@ pub(super) const SLICES_PER_STEP: u32 = 50;
 const VEHICLES_PER_SENDER: usize = 2_500;
 
 /// How the load test carries the BSMs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Transport {
     /// MQTT: bridge-side clients publish through the broker to a car-side
@@ -52,7 +52,7 @@ pub enum Transport {
 
 /// What a load test measured (`load.json`).
 #[derive(Debug, Clone, Serialize)]
-pub struct LoadReport {
+pub(crate) struct LoadReport {
     /// The transport measured.
     pub transport: Transport,
     /// Broker used (MQTT), or the receiver's address (UDP, `udp://…`).
@@ -127,7 +127,7 @@ pub(super) fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
 }
 
 /// Runs the load test for `duration_s` wall seconds and writes `load.json`.
-pub async fn run(
+pub(crate) async fn run(
     url: &MqttUrl,
     prefix: &str,
     vehicles: usize,

@@ -42,7 +42,7 @@ fn table(out: &mut String, title: &str, c: &Comparison) {
 }
 
 /// The report page.
-pub fn render(s: &Summary, svgs: &[PathBuf]) -> String {
+pub(crate) fn render(s: &Summary, svgs: &[PathBuf]) -> String {
     let mut out = String::from(
         "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>vrbridge bench</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:3px 8px;text-align:right}th{background:#eee}svg{max-width:100%;height:auto}</style></head><body><h1>vrbridge bench</h1>",
     );

@@ -1,5 +1,8 @@
-//! `vrbridge bench`: the paper's bench test, closed loop, on one machine.
-//! The built-in simulator, the bridge, the head unit and a car model talk
+//! The bench test on one machine and its kin: `vrbridge bench` ([`run`]),
+//! the field rehearsal ([`rehearse`]) and the reports and plots of
+//! `vrbridge simulate` ([`console`], [`plots`]).
+//!
+//! `vrbridge bench` is the paper's bench test, closed loop. The built-in simulator, the bridge, the head unit and a car model talk
 //! over MQTT (embedded broker, or an external one), the real J2735 encoder
 //! and decoder on every hop. Two runs back to back — the car as a human
 //! driver among human traffic (the paper's baseline), then the car under
@@ -17,60 +20,69 @@
 //! embedded broker's connections get it from its listener
 //! (`transport::EmbeddedBroker`), and mosquitto needs `set_tcp_nodelay true`.
 
+pub mod console;
+pub mod plots;
+pub mod rehearse;
+
 mod car;
 mod config;
-mod console;
 mod html;
 mod human_car;
 mod latency;
 mod load;
-mod plots;
+mod progress;
 mod route;
 mod run;
 mod summary;
 mod trip;
+mod wall_clock;
 
 use anyhow::Context;
 use config::BenchConfig;
-use indicatif::{ProgressBar, ProgressStyle};
 use recordings::FlushPolicy;
-use std::path::PathBuf;
-use std::process::ExitCode;
+use std::path::{Path, PathBuf};
 use transport::{EmbeddedBroker, MqttUrl};
 
-/// Arguments of `vrbridge bench`.
-#[derive(clap::Args)]
-pub struct BenchArgs {
-    /// Bench config (TOML); the shipped `bench.toml` (built in) when omitted.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Simulated seconds per run after the warm-up [default: the config's];
-    /// with --vehicles, wall seconds of the load test [default: 10].
-    #[arg(long, value_name = "SECONDS")]
-    duration: Option<f64>,
+pub use load::Transport as LoadTransport;
+pub use progress::progress_bar;
+
+/// What `vrbridge bench` is asked to do.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Bench config (TOML); the shipped `bench.toml` (built in) when `None`.
+    pub config: Option<PathBuf>,
+    /// Simulated seconds per run after the warm-up (the config's when
+    /// `None`); with `vehicles`, wall seconds of the load test (10 s when
+    /// `None`).
+    pub duration_s: Option<f64>,
     /// Pace the loop at the wall clock instead of as fast as possible.
-    #[arg(long)]
-    realtime: bool,
-    /// External MQTT broker (e.g. mqtt://127.0.0.1:1883); the embedded one when omitted.
-    #[arg(long, value_name = "URL")]
-    broker: Option<String>,
+    pub realtime: bool,
+    /// External MQTT broker URL; the embedded one when `None` or `embedded`.
+    pub broker: Option<String>,
     /// Directory of the report.
-    #[arg(long, value_name = "DIR", default_value = "bench-out")]
-    out: PathBuf,
-    /// Load test instead: N synthetic virtual vehicles' BSMs at 10 Hz through
-    /// the broker (or over UDP, see --transport), measuring throughput,
-    /// latency and CPU.
-    #[arg(long, value_name = "N")]
-    vehicles: Option<usize>,
-    /// Transport of the load test: `mqtt` through the broker, or `udp` on
-    /// 127.0.0.1 into a head unit that writes CAN frames (simulator → CAN
-    /// latency) [default: mqtt].
-    #[arg(long, value_enum, value_name = "TRANSPORT", requires = "vehicles")]
-    transport: Option<load::Transport>,
+    pub out: PathBuf,
+    /// Load test instead: this many synthetic virtual vehicles.
+    pub vehicles: Option<usize>,
+    /// Transport of the load test (MQTT when `None`).
+    pub transport: Option<LoadTransport>,
 }
 
-/// Runs the subcommand.
-pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+/// The scenario in the TOML file at `path`, or the built-in Mcity corridor.
+pub fn load_scenario(path: Option<&Path>) -> anyhow::Result<corridor::Scenario> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading scenario {}", path.display()))?;
+            corridor::Scenario::from_toml(&text)
+                .with_context(|| format!("scenario {}", path.display()))
+        }
+        None => Ok(corridor::Scenario::mcity_corridor()),
+    }
+}
+
+/// Runs the bench test (or, with `vehicles`, the load test), writes its
+/// report into `out` and prints its summary on stdout.
+pub fn run(args: BenchOptions) -> anyhow::Result<()> {
     let mut config = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -79,7 +91,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
         None => BenchConfig::builtin().context("the built-in bench.toml")?,
     };
-    if let Some(d) = args.duration {
+    if let Some(d) = args.duration_s {
         config.duration_s = d;
     }
     config.check()?;
@@ -91,15 +103,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     runtime.block_on(run_async(args, config))
 }
 
-async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitCode> {
+async fn run_async(args: BenchOptions, config: BenchConfig) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     if let (Some(n), Some(load::Transport::Udp)) = (args.vehicles, args.transport) {
         // No broker on this path.
-        let duration_s = args.duration.unwrap_or(10.0);
+        let duration_s = args.duration_s.unwrap_or(10.0);
         let report = load::udp::run(&config, n, duration_s, &args.out).await?;
         console::print_load(&report);
-        return Ok(ExitCode::SUCCESS);
+        return Ok(());
     }
     let (_broker, url) = match &args.broker {
         Some(text) if text != "embedded" => {
@@ -123,21 +135,13 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
     let broker_text = url.to_string();
 
     if let Some(n) = args.vehicles {
-        let duration_s = args.duration.unwrap_or(10.0);
+        let duration_s = args.duration_s.unwrap_or(10.0);
         let report = load::run(&url, &config.mqtt_prefix, n, duration_s, &args.out).await?;
         console::print_load(&report);
-        return Ok(ExitCode::SUCCESS);
+        return Ok(());
     }
 
-    let mut scenario = match &config.scenario {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading scenario {}", path.display()))?;
-            corridor::Scenario::from_toml(&text)
-                .with_context(|| format!("scenario {}", path.display()))?
-        }
-        None => corridor::Scenario::mcity_corridor(),
-    };
+    let mut scenario = load_scenario(config.scenario.as_deref())?;
     // Only virtual vehicles entering after the bench's warm-up are measured.
     scenario.warmup_s = config.warmup_s;
 
@@ -147,18 +151,13 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
 
     let mut outcomes = Vec::new();
     for driver in [car::CarDriver::Baseline, car::CarDriver::Optimal] {
-        let bar = ProgressBar::new(config.duration_s.ceil() as u64);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} {msg} [{bar:40}] {pos}/{len} s simulated ({elapsed})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        let bar = progress_bar(
+            config.duration_s.ceil() as u64,
+            match driver {
+                car::CarDriver::Baseline => "baseline (human car, human traffic)",
+                car::CarDriver::Optimal => "VD (car under the VD controller, CAV traffic)",
+            },
         );
-        bar.set_message(match driver {
-            car::CarDriver::Baseline => "baseline (human car, human traffic)",
-            car::CarDriver::Optimal => "VD (car under the VD controller, CAV traffic)",
-        });
         let outcome = run::run(run::RunInput {
             config: &config,
             scenario: &scenario,
@@ -194,5 +193,5 @@ async fn run_async(args: BenchArgs, config: BenchConfig) -> anyhow::Result<ExitC
         recording.display(),
         plot_files.len()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

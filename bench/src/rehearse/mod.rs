@@ -24,38 +24,37 @@ mod topology;
 
 use air::ProfileName;
 use anyhow::Context;
-use radio::{ObuCounters, ObuForward, RsuCounters, VirtualTruth};
+use radio::{ObuCounters, RsuCounters, VirtualTruth};
+
+pub use radio::ObuForward;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Arguments of `vrbridge rehearse`.
-#[derive(clap::Args)]
-pub struct RehearseArgs {
-    /// The air links' channel: clean, lossy or harsh.
-    #[arg(long, default_value = "clean")]
-    profile: ProfileName,
+/// What `vrbridge rehearse` is asked to run.
+#[derive(Debug, Clone)]
+pub struct RehearseOptions {
+    /// The air links' channel.
+    pub profile: ProfileName,
     /// Real cars (1 to 4), each with its OBU, head unit and car model.
-    #[arg(long, default_value_t = 1)]
-    cars: u8,
-    /// Seconds to run (wall clock).
-    #[arg(long, default_value_t = 60.0)]
-    duration: f64,
+    pub cars: u8,
+    /// Seconds to run (wall clock), 5 to 3600.
+    pub duration_s: f64,
     /// Where the summary, report, logs and recordings go.
-    #[arg(long, default_value = "rehearsal")]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Seed of the air links' randomness.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// How the OBUs hand frames to the head units: wsmp (as heard) or raw.
-    #[arg(long, value_enum, default_value_t = ObuForward::Wsmp)]
-    obu_forward: ObuForward,
+    pub seed: u64,
+    /// How the OBUs hand frames to the head units.
+    pub obu_forward: ObuForward,
+    /// The `vrbridge` binary whose `bridge`, `air` and `vehicle`
+    /// subcommands are the rehearsal's processes.
+    pub exe: PathBuf,
 }
 
 /// The shipped configs a rehearsal starts from.
-const FIELD_TOML: &str = include_str!("../../bridge/examples/field.toml");
-const MCITY_TOML: &str = include_str!("../../vehicle/examples/mcity.toml");
+const FIELD_TOML: &str = include_str!("../../../bridge/examples/field.toml");
+const MCITY_TOML: &str = include_str!("../../../vehicle/examples/mcity.toml");
 /// The shipped car's TemporaryID, "CAR" 1.
 const CAR1_ID: [u8; 4] = [67, 65, 82, 1];
 
@@ -77,8 +76,7 @@ struct Spawned {
     child: Child,
 }
 
-fn spawn(out: &Path, name: &str, args: &[String]) -> anyhow::Result<Spawned> {
-    let exe = std::env::current_exe().context("finding the vrbridge binary")?;
+fn spawn(exe: &Path, out: &Path, name: &str, args: &[String]) -> anyhow::Result<Spawned> {
     let log = std::fs::File::create(out.join("logs").join(format!("{name}.log")))
         .with_context(|| format!("creating the log of {name}"))?;
     let child = Command::new(exe)
@@ -122,8 +120,9 @@ fn wait_all(children: &mut [Spawned], deadline: Instant) -> Vec<String> {
     failed
 }
 
-/// Runs the subcommand.
-pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
+/// Runs a rehearsal, writes its summary, report and logs into `out` and
+/// prints one line on stdout; returns whether every check passed.
+pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
     anyhow::ensure!(
         (1..=topology::MAX_CARS).contains(&args.cars),
         "--cars {}: a rehearsal runs 1 to {} cars",
@@ -131,9 +130,9 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         topology::MAX_CARS
     );
     anyhow::ensure!(
-        args.duration.is_finite() && (5.0..=3600.0).contains(&args.duration),
+        args.duration_s.is_finite() && (5.0..=3600.0).contains(&args.duration_s),
         "--duration {}: 5 to 3600 seconds",
-        args.duration
+        args.duration_s
     );
     let out = &args.out;
     std::fs::create_dir_all(out.join("logs"))
@@ -219,12 +218,13 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         for (k, hosts) in cars.iter().enumerate() {
             let dir = out.join(format!("car{}", k + 1));
             std::fs::create_dir_all(&dir)?;
-            let air_secs = format!("{}s", args.duration + 3.0);
+            let air_secs = format!("{}s", args.duration_s + 3.0);
             for (name, listen, to, seed) in [
                 ("air-down", hosts.air_down, hosts.obu_radio, 2 * k as u64),
                 ("air-up", hosts.air_up, centre.rsu_radio, 2 * k as u64 + 1),
             ] {
                 children.push(spawn(
+                    &args.exe,
                     out,
                     &format!("car{}-{name}", k + 1),
                     &[
@@ -259,6 +259,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 )?,
             )?;
             children.push(spawn(
+                &args.exe,
                 out,
                 &format!("car{}-head-unit", k + 1),
                 &[
@@ -276,13 +277,14 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                     "--can".into(),
                     format!("cannelloni://{}", hosts.can),
                     "--duration".into(),
-                    secs(args.duration),
+                    secs(args.duration_s),
                     "--stats-json".into(),
                     dir.join("head-unit.json").display().to_string(),
                 ],
             )?);
         }
         children.push(spawn(
+            &args.exe,
             out,
             "bridge",
             &[
@@ -298,7 +300,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
                 "--allow".into(),
                 centre.rsu_radio.ip().to_string(),
                 "--duration".into(),
-                secs(args.duration),
+                secs(args.duration_s),
                 "--record".into(),
                 out.join("bridge.pcapng").display().to_string(),
                 "--stats-json".into(),
@@ -308,12 +310,13 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
         tracing::info!(
             cars = args.cars,
             profile = args.profile.as_str(),
-            duration_s = args.duration,
+            duration_s = args.duration_s,
             out = %out.display(),
             "rehearsal running"
         );
-        let end =
-            tokio::time::Instant::from_std(started + Duration::from_secs_f64(args.duration + 3.5));
+        let end = tokio::time::Instant::from_std(
+            started + Duration::from_secs_f64(args.duration_s + 3.5),
+        );
         loop {
             tokio::select! {
                 () = tokio::time::sleep_until(end) => break,
@@ -332,7 +335,7 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     let run = report::Run {
         profile: args.profile,
         cars: args.cars,
-        duration_s: args.duration,
+        duration_s: args.duration_s,
         seed: args.seed,
         obu_forward: args.obu_forward,
         stale_after_ms,
@@ -351,9 +354,5 @@ pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     };
     let summary = report::write(out, &run)?;
     println!("{}", summary.line());
-    Ok(if summary.passed() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(summary.passed())
 }

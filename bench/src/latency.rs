@@ -9,7 +9,7 @@ const MAX_US: u64 = 60_000_000;
 
 /// One hop's latencies.
 #[derive(Debug, Clone)]
-pub struct HopLatency {
+pub(crate) struct HopLatency {
     histogram: Histogram<u64>,
 }
 
@@ -24,7 +24,7 @@ impl Default for HopLatency {
 
 /// Summary of one hop, milliseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct LatencyMs {
+pub(crate) struct LatencyMs {
     /// Samples.
     pub count: u64,
     /// Median.
@@ -39,18 +39,18 @@ pub struct LatencyMs {
 
 impl HopLatency {
     /// Adds one sample.
-    pub fn record_us(&mut self, us: u64) {
+    pub(crate) fn record_us(&mut self, us: u64) {
         self.histogram.saturating_record(us.clamp(1, MAX_US));
     }
 
     /// Adds every sample of `other`.
-    pub fn merge(&mut self, other: &HopLatency) {
+    pub(crate) fn merge(&mut self, other: &HopLatency) {
         // Same bounds on both sides, so adding cannot fail.
         let _ = self.histogram.add(&other.histogram);
     }
 
     /// p50, p99, max and mean in milliseconds.
-    pub fn summary(&self) -> LatencyMs {
+    pub(crate) fn summary(&self) -> LatencyMs {
         let h = &self.histogram;
         if h.is_empty() {
             return LatencyMs::default();
@@ -67,7 +67,7 @@ impl HopLatency {
 
     /// Counts per bin of `bin_us` microseconds up to the p99.9 (for a plot):
     /// (bin start ms, count).
-    pub fn bins(&self, bins: usize) -> Vec<(f64, u64)> {
+    pub(crate) fn bins(&self, bins: usize) -> Vec<(f64, u64)> {
         let h = &self.histogram;
         if h.is_empty() || bins == 0 {
             return Vec::new();

@@ -22,9 +22,9 @@ const PSID_BSM: u32 = 0x20;
 const MAX_DATAGRAM: usize = 65_507;
 
 /// How an OBU hands what it hears to the head unit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub(crate) enum ObuForward {
+pub enum ObuForward {
     /// As it came over the air: WSMP, then IEEE 1609.2, then the frame (a
     /// Cohda MK5 forwarding the WSM).
     Wsmp,

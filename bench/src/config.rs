@@ -10,7 +10,7 @@ use vehicle::safety::SafetyConfig;
 /// The whole file; every field has a default.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct BenchConfig {
+pub(crate) struct BenchConfig {
     /// Scenario file of the built-in simulator; the Mcity corridor when unset.
     pub scenario: Option<PathBuf>,
     /// Seed of the virtual traffic (both runs use the same one).
@@ -44,7 +44,7 @@ pub struct BenchConfig {
 /// `[origin]`.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct OriginSection {
+pub(crate) struct OriginSection {
     /// Latitude of local (0, 0), degrees.
     pub latitude_deg: f64,
     /// Longitude of local (0, 0), degrees.
@@ -66,7 +66,7 @@ impl Default for OriginSection {
 /// `[car]`.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct CarSection {
+pub(crate) struct CarSection {
     /// Start along the test route, metres.
     pub start_m: f64,
     /// Start speed, m/s.
@@ -84,7 +84,7 @@ impl Default for CarSection {
 
 /// The bridge's virtual vehicles' TemporaryIDs start with this byte (within the
 /// reserved range [`j2735::VIRTUAL_ID_PREFIXES`], which the car's must not be in).
-pub const VIRTUAL_ID_PREFIX: u8 = 0x56;
+pub(crate) const VIRTUAL_ID_PREFIX: u8 = 0x56;
 
 impl Default for BenchConfig {
     fn default() -> Self {
@@ -111,23 +111,23 @@ impl Default for BenchConfig {
 }
 
 /// The shipped `bench.toml`, the defaults of a run without `--config`.
-pub const BENCH_TOML: &str = include_str!("../../bench.toml");
+pub(crate) const BENCH_TOML: &str = include_str!("../../bench.toml");
 
 impl BenchConfig {
     /// The shipped config.
-    pub fn builtin() -> anyhow::Result<BenchConfig> {
+    pub(crate) fn builtin() -> anyhow::Result<BenchConfig> {
         BenchConfig::parse(BENCH_TOML)
     }
 
     /// Parses and checks a config text.
-    pub fn parse(text: &str) -> anyhow::Result<BenchConfig> {
+    pub(crate) fn parse(text: &str) -> anyhow::Result<BenchConfig> {
         let config: BenchConfig = toml::from_str(text)?;
         config.check()?;
         Ok(config)
     }
 
     /// Checks the values a run relies on.
-    pub fn check(&self) -> anyhow::Result<()> {
+    pub(crate) fn check(&self) -> anyhow::Result<()> {
         let finite_non_negative = |x: f64| x.is_finite() && x >= 0.0;
         anyhow::ensure!(finite_non_negative(self.warmup_s), "warmup_s must be >= 0");
         anyhow::ensure!(

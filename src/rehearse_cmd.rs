@@ -1,0 +1,63 @@
+//! `vrbridge rehearse`: its flags; the rehearsal is `bench::rehearse`.
+
+use air::ProfileName;
+use anyhow::Context;
+use bench::rehearse::{ObuForward, RehearseOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `vrbridge rehearse`.
+#[derive(clap::Args)]
+pub struct RehearseArgs {
+    /// The air links' channel: clean, lossy or harsh.
+    #[arg(long, default_value = "clean")]
+    profile: ProfileName,
+    /// Real cars (1 to 4), each with its OBU, head unit and car model.
+    #[arg(long, default_value_t = 1)]
+    cars: u8,
+    /// Seconds to run (wall clock).
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Where the summary, report, logs and recordings go.
+    #[arg(long, default_value = "rehearsal")]
+    out: PathBuf,
+    /// Seed of the air links' randomness.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// How the OBUs hand frames to the head units: wsmp (as heard) or raw.
+    #[arg(long, value_enum, default_value_t = ObuForwardArg::Wsmp)]
+    obu_forward: ObuForwardArg,
+}
+
+/// How an OBU hands what it hears to the head unit.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ObuForwardArg {
+    /// As it came over the air: WSMP, then IEEE 1609.2, then the frame (a
+    /// Cohda MK5 forwarding the WSM).
+    Wsmp,
+    /// The bare MessageFrame (an OBU that unwraps before forwarding).
+    Raw,
+}
+
+/// Runs the subcommand.
+pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
+    // The rehearsal's processes are this binary's own subcommands.
+    let exe = std::env::current_exe().context("finding the vrbridge binary")?;
+    let passed = bench::rehearse::run(RehearseOptions {
+        profile: args.profile,
+        cars: args.cars,
+        duration_s: args.duration,
+        out: args.out,
+        seed: args.seed,
+        obu_forward: match args.obu_forward {
+            ObuForwardArg::Wsmp => ObuForward::Wsmp,
+            ObuForwardArg::Raw => ObuForward::Raw,
+        },
+        exe,
+    })?;
+    Ok(if passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
