@@ -229,3 +229,45 @@ pub fn write_simulation(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use corridor::{RunConfig, Scenario};
+
+    fn text_of(mode: Mode) -> String {
+        let (report, _) = corridor::run(
+            &Scenario::mcity_corridor(),
+            RunConfig::new(mode, 1),
+            400.0,
+            |_| {},
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        write_simulation(&mut out, &report, 2.0).unwrap();
+        String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn the_simulation_text_has_every_zone_the_corridor_and_the_controller_in_optimal_mode() {
+        let optimal = text_of(Mode::Optimal);
+        let lines: Vec<_> = optimal.lines().collect();
+        assert!(
+            lines[0].contains("optimal mode") && lines[0].contains("seed 1"),
+            "{optimal}"
+        );
+        for zone in ["on_ramp", "srz", "roundabout", "corridor"] {
+            assert!(
+                lines.iter().any(|l| l.starts_with(zone)),
+                "{zone}: {optimal}"
+            );
+        }
+        assert!(
+            lines.iter().any(|l| l.starts_with("controller: ")),
+            "{optimal}"
+        );
+        let baseline = text_of(Mode::Baseline);
+        assert!(!baseline.contains("controller:"), "{baseline}");
+        assert!(baseline.contains("collisions: "), "{baseline}");
+    }
+}

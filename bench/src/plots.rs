@@ -492,3 +492,56 @@ pub(crate) fn write(
     }
     Ok(files)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use corridor::{Mode, RunConfig, Scenario};
+
+    #[test]
+    fn the_simulators_plot_shades_each_zone_twice_and_draws_every_vehicle() {
+        let scenario = Scenario::mcity_corridor();
+        let mut config = RunConfig::new(Mode::Optimal, 1);
+        config.record_traces = true;
+        let (report, traces) = corridor::run(&scenario, config, 600.0, |_| {}).unwrap();
+        let traces = traces.unwrap();
+        assert!(!traces.vehicles.is_empty() && !traces.zones.is_empty());
+        let dir = test_support::Scratch::new("simulate_plot");
+        let files = speed_profiles(&dir.join("plots"), &report, &traces).unwrap();
+        let names: Vec<_> = files
+            .iter()
+            .map(|f| f.file_name().unwrap().to_string_lossy().to_string())
+            .collect();
+        assert_eq!(
+            names,
+            ["speed-optimal-seed1.svg", "speed-optimal-seed1.png"],
+            "{files:?}"
+        );
+        assert!(std::fs::metadata(&files[1]).unwrap().len() > 1000);
+        let svg = std::fs::read_to_string(&files[0]).unwrap();
+        assert!(svg.starts_with("<svg width=\"1200\" height=\"600\""));
+        let count = |needle: &str| svg.matches(needle).count();
+        // Control zone blue, merging zone orange, one of each per zone.
+        assert_eq!(
+            count("opacity=\"0.18\" fill=\"#4682DC\""),
+            traces.zones.len()
+        );
+        assert_eq!(
+            count("opacity=\"0.25\" fill=\"#F08C28\""),
+            traces.zones.len()
+        );
+        assert_eq!(
+            count("<polyline fill=\"none\" opacity=\"0.35\" stroke=\"#14143C\""),
+            traces.vehicles.len()
+        );
+        if load_font() {
+            for z in &traces.zones {
+                assert!(
+                    svg.contains(&format!("\n{}\n</text>", z.name)),
+                    "{}",
+                    z.name
+                );
+            }
+        }
+    }
+}
