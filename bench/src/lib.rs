@@ -9,7 +9,7 @@
 //! the VD controller among VD-controlled CAVs — and a report comparing them.
 //!
 //! The baseline car is driven by the simulator's own human model
-//! ([`human_car`]: W99 with its noise, slowing for lower limits ahead, gap
+//! (`human_car.rs`: W99 with its noise, slowing for lower limits ahead, gap
 //! acceptance at the yield lines, collision guard), seeing the virtual
 //! vehicles only through their BSMs, commanding the same plant through its
 //! lags; it sends untagged BSMs. The VD car's safety layer keeps a rear-end

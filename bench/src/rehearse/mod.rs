@@ -13,9 +13,9 @@
 //! loopback address (127.0.0.x), started with the shipped configs
 //! (`bridge/examples/field.toml`, `vehicle/examples/mcity.toml`) and only
 //! their addresses changed. The radios (RSU, OBUs) and the cars are modelled
-//! here ([`radio`], [`car_model`]). At the end the counters of every
+//! here (`radio.rs`, `car_model.rs`). At the end the counters of every
 //! component are gathered into `summary.json` and `report.html`, and the
-//! run is checked ([`report`]).
+//! run is checked (`report.rs`).
 
 mod car_model;
 mod radio;
