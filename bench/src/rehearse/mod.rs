@@ -25,12 +25,12 @@ mod topology;
 use air::ProfileName;
 use anyhow::Context;
 use radio::{ObuCounters, RsuCounters, VirtualTruth};
-
-pub use radio::ObuForward;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+pub use radio::ObuForward;
 
 /// What `vrbridge rehearse` is asked to run.
 #[derive(Debug, Clone)]
