@@ -68,7 +68,7 @@ async fn receive_udp(index: usize, mut rx: UdpRx, events: mpsc::Sender<Event>) {
     loop {
         let event = match rx.recv_datagram().await {
             Ok((peer, datagram)) => {
-                let now = crate::wall_clock::unix_us();
+                let now = transport::wall_clock::unix_us();
                 Event::Received(
                     index,
                     Record::rx(now, Transport::Udp, local, peer, datagram),
@@ -170,7 +170,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
                         continue;
                     }
                 };
-                let now = crate::wall_clock::unix_us();
+                let now = transport::wall_clock::unix_us();
                 let record =
                     Record::rx(now, Transport::Mqtt, local, broker_addr, payload).with_topic(topic);
                 if events.send(Event::Received(index, record)).is_err() {
@@ -204,14 +204,14 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
         // period: a fixed wake-up adds up to its period to their wait.
         let wait = match writer.flush_due_us() {
             Some(due) => {
-                let left_us = due.saturating_sub(crate::wall_clock::unix_us());
+                let left_us = due.saturating_sub(transport::wall_clock::unix_us());
                 Duration::from_micros(left_us.clamp(1000, IDLE_WAKE_US) as u64)
             }
             None => Duration::from_micros(IDLE_WAKE_US as u64),
         };
         match inbox.recv_timeout(wait) {
             Ok(Event::Received(index, record)) => {
-                writer.write(&record, crate::wall_clock::unix_us())?;
+                writer.write(&record, transport::wall_clock::unix_us())?;
                 sources[index].count += 1;
                 count += 1;
             }
@@ -219,7 +219,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
                 failure = Some(format!("{}: {reason}", sources[index].shown));
                 break;
             }
-            Err(mpsc::RecvTimeoutError::Timeout) => writer.tick(crate::wall_clock::unix_us())?,
+            Err(mpsc::RecvTimeoutError::Timeout) => writer.tick(transport::wall_clock::unix_us())?,
             Err(mpsc::RecvTimeoutError::Disconnected) => {
                 failure = Some("every source has ended".into());
                 break;

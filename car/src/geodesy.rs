@@ -5,12 +5,10 @@
 //! virtual traffic's agree to the millimetre when both are given the same
 //! origin and height.
 
-use geodesy::{Origin, Wgs84};
+use geodesy::Origin;
+/// A WGS84 position: what a route placed without a height (then 0) starts from.
+pub use geodesy::Wgs84;
 use serde::Deserialize;
-
-/// A WGS84 position (latitude, longitude) that local `(0, 0)` stands for,
-/// for callers that place a route without a height (which is then 0).
-pub type GeoOrigin = Wgs84;
 
 /// `[route] origin = { latitude_deg, longitude_deg, height_m }`: the WGS84
 /// point of local `(0, 0)` and the height of the local plane there.

@@ -12,6 +12,7 @@
 //!   queues are bounded and the newest message wins.
 //! - [`EmbeddedBroker`]: an MQTT broker (rumqttd) on loopback for bench runs.
 //! - [`topics`]: the topic names of ARCHITECTURE.md.
+//! - [`wall_clock`]: the system clock, read here for every shell.
 //!
 //! Nothing here thinks: bytes in, bytes out, counters.
 
@@ -29,6 +30,7 @@ mod tls;
 pub mod topics;
 mod udp_rx;
 mod udp_tx;
+pub mod wall_clock;
 
 pub use broker::EmbeddedBroker;
 pub use error::TransportError;

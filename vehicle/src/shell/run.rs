@@ -17,7 +17,7 @@ use j2735::Bsm;
 use serde::Serialize;
 use std::future::Future;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use transport::{Framing, LatestQueue, LogLimiter};
 
 /// What to run.
@@ -193,9 +193,7 @@ impl RunStats {
 }
 
 fn unix_us_now() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
+    transport::wall_clock::unix_us()
 }
 
 /// The car computer's time now: monotonic since `started`, and the system

@@ -37,9 +37,9 @@
 
 use super::cpu::CpuWindow;
 use super::{bsm_of, write_report, LoadReport, Rates, Transport, RATE_HZ, SLICES_PER_STEP};
-use crate::bench::config::BenchConfig;
-use crate::bench::latency::HopLatency;
-use crate::bench::route::car_route;
+use crate::config::BenchConfig;
+use crate::latency::HopLatency;
+use crate::route::car_route;
 use anyhow::Context;
 use serde::Serialize;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -48,7 +48,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use transport::{Framing, Inbound, LogLimiter, UdpRx, UdpTx};
-use vehicle::geodesy::GeoOrigin;
+use vehicle::geodesy::Wgs84;
 use vehicle::gps::GpsFix;
 use vehicle::shell::can_sink::CanSink;
 use vehicle::shell::endpoints::CanEndpoint;
@@ -71,7 +71,7 @@ const CAN_LOG: &str = "load-can.log";
 
 /// The UDP receiving side's counters (`load.json` → `udp`).
 #[derive(Debug, Clone, Default, Serialize)]
-pub struct UdpDetails {
+pub(crate) struct UdpDetails {
     /// Sends that failed (counted neither as sent nor as dropped).
     pub send_errors: u64,
     /// Datagrams the receiver took in, dropped ones included.
@@ -193,7 +193,7 @@ impl CarPath {
         let scenario = corridor::Scenario::mcity_corridor();
         let route = car_route(
             &scenario,
-            GeoOrigin {
+            Wgs84 {
                 latitude_deg: config.origin.latitude_deg,
                 longitude_deg: config.origin.longitude_deg,
             },
@@ -237,7 +237,7 @@ impl CarPath {
     fn now(&self) -> CarTime {
         CarTime {
             mono_us: self.started.elapsed().as_micros() as i64,
-            system_unix_us: crate::wall_clock::unix_us(),
+            system_unix_us: transport::wall_clock::unix_us(),
         }
     }
 
@@ -397,7 +397,7 @@ fn drops_in(table: &str, port: u16) -> Option<u64> {
 
 /// Runs the UDP load test for `duration_s` wall seconds and writes
 /// `load.json` (and the head unit's `load-can.log`) into `out`.
-pub async fn run(
+pub(crate) async fn run(
     config: &BenchConfig,
     vehicles: usize,
     duration_s: f64,
@@ -451,7 +451,7 @@ pub async fn run(
             tokio::time::sleep_until((step_due + slice * j as u32).into()).await;
             // The "simulator" instant of this slice: its BSMs start being built.
             let built = Instant::now();
-            let unix_ms = crate::wall_clock::unix_ms();
+            let unix_ms = transport::wall_clock::unix_ms();
             let frames: Vec<(usize, Vec<u8>)> = (j..vehicles)
                 .step_by(SLICES_PER_STEP as usize)
                 .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok().map(|f| (i, f)))

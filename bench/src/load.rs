@@ -38,7 +38,7 @@ pub(super) const SLICES_PER_STEP: u32 = 50;
 const VEHICLES_PER_SENDER: usize = 2_500;
 
 /// How the load test carries the BSMs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Transport {
     /// MQTT: bridge-side clients publish through the broker to a car-side
@@ -52,7 +52,7 @@ pub enum Transport {
 
 /// What a load test measured (`load.json`).
 #[derive(Debug, Clone, Serialize)]
-pub struct LoadReport {
+pub(crate) struct LoadReport {
     /// The transport measured.
     pub transport: Transport,
     /// Broker used (MQTT), or the receiver's address (UDP, `udp://…`).
@@ -127,7 +127,7 @@ pub(super) fn bsm_of(i: usize, k: u64, unix_ms: i64) -> j2735::Bsm {
 }
 
 /// Runs the load test for `duration_s` wall seconds and writes `load.json`.
-pub async fn run(
+pub(crate) async fn run(
     url: &MqttUrl,
     prefix: &str,
     vehicles: usize,
@@ -218,7 +218,7 @@ pub async fn run(
             tokio::time::sleep_until((step_due + slice * j).into()).await;
             // This slice's vehicles: each vehicle keeps its phase in the step.
             let encode_started = Instant::now();
-            let unix_ms = crate::wall_clock::unix_ms();
+            let unix_ms = transport::wall_clock::unix_ms();
             let frames: Vec<(usize, Vec<u8>)> = (j as usize..vehicles)
                 .step_by(SLICES_PER_STEP as usize)
                 .filter_map(|i| bsm_of(i, steps, unix_ms).encode().ok().map(|f| (i, f)))

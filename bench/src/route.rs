@@ -3,11 +3,11 @@
 
 use corridor::scenario::ZoneKind;
 use corridor::Scenario;
-use vehicle::geodesy::GeoOrigin;
+use vehicle::geodesy::Wgs84;
 use vehicle::route::{Route, RouteConfig, SpeedLimit, Zone, ZoneRelation};
 
 /// The test route of `scenario` as the head unit's route, placed at `origin`.
-pub fn car_route(scenario: &Scenario, origin: GeoOrigin) -> anyhow::Result<Route> {
+pub(crate) fn car_route(scenario: &Scenario, origin: Wgs84) -> anyhow::Result<Route> {
     let speed_limits: Vec<SpeedLimit> = scenario
         .route
         .speed_limits
@@ -63,7 +63,7 @@ mod tests {
         let s = Scenario::mcity_corridor();
         let r = car_route(
             &s,
-            GeoOrigin {
+            Wgs84 {
                 latitude_deg: 42.3,
                 longitude_deg: -83.7,
             },

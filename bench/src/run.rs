@@ -25,14 +25,13 @@ use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 use transport::{topics, MqttLink, MqttOptions, MqttUrl};
-use vehicle::geodesy::GeoOrigin;
 
 /// Where the run's frames are recorded.
-pub type Recorder = bridge::Recorder;
+pub(crate) type Recorder = bridge::Recorder;
 
 /// Messages per hop.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct HopCounts {
+pub(crate) struct HopCounts {
     /// Published.
     pub sent: u64,
     /// Received by the other side.
@@ -43,7 +42,7 @@ pub struct HopCounts {
 
 /// Latencies of a run.
 #[derive(Debug, Clone, Default)]
-pub struct RunLatency {
+pub(crate) struct RunLatency {
     /// Bridge publish → car receive (virtual vehicles' BSMs).
     pub bridge_to_car: HopLatency,
     /// Car publish → bridge receive (the car's BSM).
@@ -57,7 +56,7 @@ pub struct RunLatency {
 
 /// What one run produced.
 #[derive(Debug)]
-pub struct RunOutcome {
+pub(crate) struct RunOutcome {
     /// The car reached the end of the route.
     pub car_finished: bool,
     /// The car's figures per zone and for the corridor.
@@ -85,7 +84,7 @@ pub struct RunOutcome {
 }
 
 /// What a run needs.
-pub struct RunInput<'a> {
+pub(crate) struct RunInput<'a> {
     /// The bench config.
     pub config: &'a BenchConfig,
     /// The scenario (its warm-up already set to the bench's).
@@ -120,7 +119,7 @@ fn link_options() -> MqttOptions {
 }
 
 /// Runs one closed loop.
-pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
+pub(crate) async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     let c = input.config;
     let scenario = input.scenario;
     let mode = match input.driver {
@@ -152,7 +151,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
             ..CoreConfig::default()
         },
     );
-    let geo_origin = GeoOrigin {
+    let geo_origin = Wgs84 {
         latitude_deg: c.origin.latitude_deg,
         longitude_deg: c.origin.longitude_deg,
     };
@@ -249,7 +248,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
         bridge_io
             .send(
                 &out,
-                crate::wall_clock::unix_us(),
+                transport::wall_clock::unix_us(),
                 Some(&mut *input.recorder),
                 &mut bridge_stats,
                 |frame| {
@@ -299,13 +298,13 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
                 if let Some(frame) = car.own_frame(report_ms) {
                     input.recorder.write(
                         &Record::tx(
-                            crate::wall_clock::unix_us(),
+                            transport::wall_clock::unix_us(),
                             Transport::Mqtt,
                             car_addr,
                             input.broker_addr,
                             frame.clone(),
                         ),
-                        crate::wall_clock::unix_us(),
+                        transport::wall_clock::unix_us(),
                     );
                     let sent_at = Instant::now();
                     if car_link.publish(car_topic.clone(), frame.clone()) {
@@ -343,7 +342,7 @@ pub async fn run(input: RunInput<'_>) -> anyhow::Result<RunOutcome> {
     while let Ok(Some(_)) = tokio::time::timeout_at(drain_until, car_link.recv()).await {
         virtual_hop.late += 1;
     }
-    input.recorder.tick(crate::wall_clock::unix_us());
+    input.recorder.tick(transport::wall_clock::unix_us());
 
     let sim = core.simulator();
     Ok(RunOutcome {

@@ -1,4 +1,5 @@
-//! The wall clock of the I/O shells (the cores take time as an argument).
+//! The wall clock, read in one place for every I/O shell (the cores take
+//! time as an argument).
 
 use std::time::{SystemTime, UNIX_EPOCH};
 

@@ -10,7 +10,7 @@ use super::topology::CarHosts;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{TcpListener, UdpSocket};
 use tokio::sync::watch;
@@ -80,9 +80,7 @@ pub(crate) struct CarTrace {
 /// Unix time now, ms (the car's GPS receiver gives GPS-disciplined UTC;
 /// on one machine that is the system clock).
 fn unix_ms_now() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_millis() as i64)
+    transport::wall_clock::unix_ms()
 }
 
 fn tpv(route: &Route, plant: &Plant, unix_ms: i64) -> String {
