@@ -10,8 +10,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tokio::net::UdpSocket;
-use transport::LogLimiter;
+use transport::AirRelay;
 
 /// Arguments of `vrbridge air`.
 #[derive(clap::Args)]
@@ -91,9 +90,6 @@ struct AirStats {
     send_errors: u64,
 }
 
-/// The largest UDP payload.
-const MAX_DATAGRAM: usize = 65_507;
-
 fn udp_addr(flag: &str, text: &str) -> anyhow::Result<SocketAddr> {
     bridge::parse_udp_url(text).with_context(|| format!("--{flag}"))
 }
@@ -113,7 +109,26 @@ pub fn run(args: AirArgs) -> anyhow::Result<ExitCode> {
         .context("starting the async runtime")?;
     let mut link = AirLink::new(profile, args.seed)?;
     let started = Instant::now();
-    let result = runtime.block_on(relay(&mut link, listen, from, to, args.duration, started));
+    let result = runtime.block_on(async {
+        let relay = AirRelay::bind(listen, from, to).await?;
+        let p = link.profile();
+        tracing::info!(
+            "air: udp://{listen} → udp://{to} (from {}), delay {:?} + jitter {:?}, loss {:.1} % in bursts of {}, duplicate {:.1} %, reorder {:.1} %",
+            relay.sending_from().unwrap_or(from),
+            p.delay,
+            p.jitter,
+            p.loss * 100.0,
+            p.burst_frames,
+            p.duplicate * 100.0,
+            p.reorder * 100.0
+        );
+        let ctrl_c = async {
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        };
+        Ok::<u64, anyhow::Error>(relay.run(&mut link, started, args.duration, ctrl_c).await)
+    });
     let stats = AirStats {
         listen: args.listen.clone(),
         to: args.to.clone(),
@@ -141,78 +156,4 @@ pub fn run(args: AirArgs) -> anyhow::Result<ExitCode> {
     }
     result?;
     Ok(ExitCode::SUCCESS)
-}
-
-/// The relay loop; returns the count of failed sends.
-async fn relay(
-    link: &mut AirLink,
-    listen: SocketAddr,
-    from: SocketAddr,
-    to: SocketAddr,
-    duration: Option<Duration>,
-    started: Instant,
-) -> anyhow::Result<u64> {
-    let rx = UdpSocket::bind(listen)
-        .await
-        .with_context(|| format!("--listen: cannot bind udp://{listen}"))?;
-    let tx = UdpSocket::bind(from)
-        .await
-        .with_context(|| format!("--from: cannot bind udp://{from}"))?;
-    let p = link.profile();
-    tracing::info!(
-        "air: udp://{listen} → udp://{to} (from {}), delay {:?} + jitter {:?}, loss {:.1} % in bursts of {}, duplicate {:.1} %, reorder {:.1} %",
-        tx.local_addr().map_or(from, |a| a),
-        p.delay,
-        p.jitter,
-        p.loss * 100.0,
-        p.burst_frames,
-        p.duplicate * 100.0,
-        p.reorder * 100.0
-    );
-    let deadline = duration.map(|d| tokio::time::Instant::from_std(started + d));
-    let mut send_errors = 0u64;
-    let mut send_log = LogLimiter::default();
-    let mut recv_log = LogLimiter::default();
-    let mut buf = vec![0u8; MAX_DATAGRAM + 1];
-    let ctrl_c = tokio::signal::ctrl_c();
-    tokio::pin!(ctrl_c);
-    loop {
-        let now = started.elapsed();
-        while let Some(bytes) = link.poll(now) {
-            if let Err(err) = tx.send_to(&bytes, to).await {
-                send_errors += 1;
-                if let Some(held) = send_log.allow(Instant::now()) {
-                    tracing::warn!("air: sending to udp://{to}: {err} ({held} more not logged)");
-                }
-            }
-        }
-        let wake = link
-            .next_due()
-            .map(|due| tokio::time::Instant::from_std(started + due));
-        let wake = match (wake, deadline) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
-        let sleep = async {
-            match wake {
-                Some(at) => tokio::time::sleep_until(at).await,
-                None => std::future::pending().await,
-            }
-        };
-        tokio::select! {
-            received = rx.recv_from(&mut buf) => match received {
-                Ok((len, _)) => link.on_datagram(started.elapsed(), buf[..len].to_vec()),
-                Err(err) => {
-                    if let Some(held) = recv_log.allow(Instant::now()) {
-                        tracing::warn!("air: receiving on udp://{listen}: {err} ({held} more not logged)");
-                    }
-                }
-            },
-            () = sleep => {}
-            _ = &mut ctrl_c => return Ok(send_errors),
-        }
-        if deadline.is_some_and(|d| tokio::time::Instant::now() >= d) {
-            return Ok(send_errors);
-        }
-    }
 }

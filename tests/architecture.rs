@@ -19,7 +19,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // SUMO's own TCP (std::net) is its I/O; no async runtime.
     ("sumo", &["sim_adapter", "controller", "geodesy"]),
     ("recordings", &["j2735"]),
-    ("transport", &["j2735"]),
+    ("transport", &["j2735", "air"]),
     ("bridge_core", &["j2735", "sim_adapter", "geodesy"]),
     (
         "bridge",

@@ -10,6 +10,8 @@
 //! - [`MqttLink`]: an MQTT client (rumqttc, QoS 0, no retain, clean session;
 //!   `mqtt://` or `mqtts://` with rustls on ring) that reconnects with backoff and never replays a stale backlog; its
 //!   queues are bounded and the newest message wins.
+//! - [`AirRelay`]: one direction of the RSU–OBU radio, through an
+//!   [`air::AirLink`] (`vrbridge air`).
 //! - [`EmbeddedBroker`]: an MQTT broker (rumqttd) on loopback for bench runs.
 //! - [`topics`]: the topic names of ARCHITECTURE.md.
 //! - [`wall_clock`]: the system clock, read here for every shell.
@@ -18,6 +20,7 @@
 
 #![warn(missing_docs)]
 
+mod air_relay;
 mod broker;
 mod error;
 mod framing;
@@ -32,6 +35,7 @@ mod udp_rx;
 mod udp_tx;
 pub mod wall_clock;
 
+pub use air_relay::{AirRelay, RelayBindError};
 pub use broker::EmbeddedBroker;
 pub use error::TransportError;
 pub use framing::{Framing, ParseFramingError};
