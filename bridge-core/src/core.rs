@@ -4,6 +4,7 @@
 //! BSM. No I/O, no clock, no log: the shell does all three, the log from
 //! the [`CoreEvent`]s each step hands out.
 
+use crate::broadcast::{BroadcastFilter, Verdict};
 use crate::bsm_builder::BsmBuilder;
 use crate::car_intake::{car_state, external_id};
 use crate::counters::CoreCounters;
@@ -33,6 +34,9 @@ pub struct CoreConfig {
     /// Cars whose BSMs carry the VR tag; every other car's elevation and
     /// size are its own, and it brings no merge time.
     pub vr_aware_cars: Vec<[u8; 4]>,
+    /// Which virtual vehicles are sent (relevance radius, geofence); the
+    /// default sends every one.
+    pub broadcast: BroadcastFilter,
 }
 
 impl Default for CoreConfig {
@@ -44,6 +48,7 @@ impl Default for CoreConfig {
             area: SimArea::default(),
             car_area_margin_m: 200.0,
             vr_aware_cars: Vec::new(),
+            broadcast: BroadcastFilter::default(),
         }
     }
 }
@@ -89,6 +94,14 @@ pub enum Intake {
     Rejected,
 }
 
+/// A car in the simulation: when and where it was last heard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CarSeen {
+    heard_s: f64,
+    x_m: f64,
+    y_m: f64,
+}
+
 /// The bridge's thinking part, over any [`Simulator`].
 #[derive(Debug)]
 pub struct BridgeCore<S> {
@@ -97,8 +110,11 @@ pub struct BridgeCore<S> {
     origin: LocalOrigin,
     config: CoreConfig,
     builder: BsmBuilder,
-    /// Cars by TemporaryID: when each was last heard, simulation seconds.
-    cars: HashMap<[u8; 4], f64>,
+    /// Cars by TemporaryID: when each was last heard, simulation seconds,
+    /// and where, local metres.
+    cars: HashMap<[u8; 4], CarSeen>,
+    /// Whether virtual vehicles' BSMs go out (the kill switch).
+    broadcast_on: bool,
     counters: CoreCounters,
     area: SimArea,
     /// Events since the last step handed them out.
@@ -115,6 +131,7 @@ impl<S: Simulator> BridgeCore<S> {
             origin,
             builder: BsmBuilder::new(origin, config.id_prefix),
             cars: HashMap::new(),
+            broadcast_on: true,
             counters: CoreCounters::default(),
             area: config.area,
             config,
@@ -152,6 +169,30 @@ impl<S: Simulator> BridgeCore<S> {
         self.cars.len()
     }
 
+    /// Whether virtual vehicles' BSMs are sent now.
+    pub fn broadcast_on(&self) -> bool {
+        self.broadcast_on
+    }
+
+    /// The kill switch: `false` stops every virtual vehicle's BSM from the
+    /// next step on (the simulation keeps running and the cars' BSMs keep
+    /// coming in), `true` resumes. A change is counted and comes out as a
+    /// [`CoreEvent::BroadcastChanged`]; setting the state it already has
+    /// changes nothing. Returns whether it changed.
+    pub fn set_broadcast(&mut self, on: bool) -> bool {
+        if on == self.broadcast_on {
+            return false;
+        }
+        self.broadcast_on = on;
+        if on {
+            self.counters.broadcast_resumes += 1;
+        } else {
+            self.counters.broadcast_stops += 1;
+        }
+        self.events.push(CoreEvent::BroadcastChanged { on });
+        true
+    }
+
     /// The events since the last step (or the last call), taken out: what
     /// [`BridgeCore::take_in`] and [`BridgeCore::frames_of`] saw when called
     /// on their own. [`BridgeCore::step`] hands them out in its output.
@@ -170,7 +211,16 @@ impl<S: Simulator> BridgeCore<S> {
         self.drop_silent_cars(time_s);
         let snapshot = self.sim.advance_to(time_s)?;
         self.counters.steps += 1;
-        let frames = self.frames_of(&snapshot);
+        let frames = if self.broadcast_on {
+            self.frames_of(&snapshot)
+        } else {
+            self.counters.steps_silenced += 1;
+            // The area still grows with the traffic: cars are taken in near it.
+            for state in &snapshot.vehicles {
+                self.area.include(state.x_m, state.y_m);
+            }
+            Vec::new()
+        };
         Ok(StepOutput {
             time_s: snapshot.time_s,
             unix_ms: self.clock.unix_ms_of(snapshot.time_s),
@@ -221,6 +271,10 @@ impl<S: Simulator> BridgeCore<S> {
                 return Intake::OutsideArea;
             }
         }
+        let (x_m, y_m) = match state.position {
+            sim_adapter::ExternalPosition::Xy { x_m, y_m } => (x_m, y_m),
+            _ => (f64::NAN, f64::NAN),
+        };
         let known = self.cars.contains_key(&id);
         if !known && self.cars.len() >= self.config.max_cars {
             self.counters.inbound_car_limit += 1;
@@ -237,7 +291,14 @@ impl<S: Simulator> BridgeCore<S> {
         match applied {
             Ok(()) => {
                 self.counters.car_bsms_applied += 1;
-                self.cars.insert(id, now_s);
+                self.cars.insert(
+                    id,
+                    CarSeen {
+                        heard_s: now_s,
+                        x_m,
+                        y_m,
+                    },
+                );
                 if !known {
                     self.counters.cars_joined += 1;
                     self.events.push(CoreEvent::CarJoined { car: id });
@@ -259,7 +320,7 @@ impl<S: Simulator> BridgeCore<S> {
         let silent: Vec<[u8; 4]> = self
             .cars
             .iter()
-            .filter(|(_, &heard)| time_s - heard > timeout)
+            .filter(|(_, seen)| time_s - seen.heard_s > timeout)
             .map(|(id, _)| *id)
             .collect();
         for id in silent {
@@ -271,11 +332,30 @@ impl<S: Simulator> BridgeCore<S> {
         }
     }
 
-    /// Every virtual vehicle of `snapshot` as an encoded BSM.
+    /// Every virtual vehicle of `snapshot` that the broadcast filter lets
+    /// through (within the geofence, within the radius of a car) as an
+    /// encoded BSM; the others are counted by why they were left out.
     pub fn frames_of(&mut self, snapshot: &Snapshot) -> Vec<OutFrame> {
         let mut frames = Vec::with_capacity(snapshot.vehicles.len());
+        let cars: Vec<(f64, f64)> = self
+            .cars
+            .values()
+            .filter(|c| c.x_m.is_finite() && c.y_m.is_finite())
+            .map(|c| (c.x_m, c.y_m))
+            .collect();
         for state in &snapshot.vehicles {
             self.area.include(state.x_m, state.y_m);
+            match self.config.broadcast.verdict(state.x_m, state.y_m, &cars) {
+                Verdict::Send => {}
+                Verdict::OutsideGeofence => {
+                    self.counters.thinned_geofence += 1;
+                    continue;
+                }
+                Verdict::OutOfRange => {
+                    self.counters.thinned_out_of_range += 1;
+                    continue;
+                }
+            }
             let (bsm, clamps) = self.builder.build(state, snapshot.time_s, &self.clock);
             if clamps.any() {
                 self.counters.vr_clamps += 1;

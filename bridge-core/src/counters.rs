@@ -34,4 +34,16 @@ pub struct CoreCounters {
     pub cars_joined: u64,
     /// Cars taken out after going silent.
     pub cars_left: u64,
+    /// Times the kill switch stopped the virtual vehicles' BSMs.
+    pub broadcast_stops: u64,
+    /// Times it let them go out again.
+    pub broadcast_resumes: u64,
+    /// Steps run with the broadcast stopped (no virtual BSM sent).
+    pub steps_silenced: u64,
+    /// Virtual vehicles' BSMs not sent because no car was within
+    /// `broadcast.radius_m` (one per vehicle and step).
+    pub thinned_out_of_range: u64,
+    /// Virtual vehicles' BSMs not sent because the vehicle was outside
+    /// every `broadcast.geofence` polygon (one per vehicle and step).
+    pub thinned_geofence: u64,
 }

@@ -54,6 +54,12 @@ pub enum CoreEvent {
         /// Its TemporaryID.
         car: [u8; 4],
     },
+    /// The kill switch changed: virtual vehicles' BSMs go out again (`on`)
+    /// or stop.
+    BroadcastChanged {
+        /// Whether they go out now.
+        on: bool,
+    },
     /// A virtual vehicle's BSM did not encode (a bug if it ever happens).
     EncodeFailed {
         /// The vehicle.

@@ -13,11 +13,15 @@
 //!   physical length and width are **not** sent.
 //! - [`LocalOrigin`]: local east-north metres ↔ WGS84.
 //! - [`SimClock`]: simulation time ↔ UTC through the run's epoch.
+//! - [`BroadcastFilter`]: which virtual vehicles are sent (geofence,
+//!   relevance radius around the cars); the kill switch is
+//!   [`BridgeCore::set_broadcast`], its MQTT payloads [`BroadcastCommand`].
 //! - [`SimArea`]: where virtual vehicles have been; cars are taken in near it.
 //! - [`sumo_grid`]: SUMO's network projection calibrated onto the tangent plane.
 
 #![warn(missing_docs)]
 
+mod broadcast;
 mod bsm_builder;
 mod car_intake;
 mod core;
@@ -28,6 +32,7 @@ mod sim_area;
 mod sim_clock;
 pub mod sumo_grid;
 
+pub use broadcast::{BroadcastCommand, BroadcastFilter, Geofence, Verdict};
 pub use bsm_builder::{temporary_id, vr_tag_of, BsmBuilder};
 pub use car_intake::{car_state, external_id, hex_id, IntakeError};
 pub use core::{BridgeCore, CoreConfig, Intake, OutFrame, StepOutput};
