@@ -29,6 +29,8 @@ pub struct BridgeConfig {
     pub listen: Option<ListenConfig>,
     /// MQTT, both directions.
     pub mqtt: Option<MqttConfig>,
+    /// Which virtual vehicles go on the air (relevance radius, geofence).
+    pub broadcast: BroadcastConfig,
     /// Record every frame in and out to this file (`.pcapng`, or `.jsonl`).
     pub record: Option<PathBuf>,
     /// Write the counters as JSON to this file at exit.
@@ -207,6 +209,30 @@ impl Default for BsmConfig {
             max_cars: 4,
             car_area_margin_m: 200.0,
             vr_aware_cars: Vec::new(),
+        }
+    }
+}
+
+/// The broadcast section: what may go on a real radio channel next to a
+/// real car. The kill switch (SIGUSR1 / SIGUSR2, MQTT
+/// `<prefix>/control/broadcast`) needs no config.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BroadcastConfig {
+    /// Once a car is heard, a virtual vehicle is sent only within this
+    /// distance of some car in the simulation, metres (finite, > 0).
+    pub radius_m: f64,
+    /// Polygons of `[latitude, longitude]` corners (degrees, at least
+    /// three each); when any are given, a virtual vehicle outside every
+    /// one is not sent, car or no car.
+    pub geofence: Vec<Vec<[f64; 2]>>,
+}
+
+impl Default for BroadcastConfig {
+    fn default() -> BroadcastConfig {
+        BroadcastConfig {
+            radius_m: 300.0,
+            geofence: Vec::new(),
         }
     }
 }
@@ -592,6 +618,7 @@ impl BridgeConfig {
             }
         }
         self.check_ifm(&bad)?;
+        self.check_broadcast(&bad)?;
         if let Some(l) = &self.listen {
             if parse_udp_url(&l.addr).is_err() {
                 return bad(
@@ -650,6 +677,45 @@ impl BridgeConfig {
                 "clock.virtual_epoch_utc",
                 format!("`{}`: {e}", self.clock.virtual_epoch_utc),
             );
+        }
+        Ok(())
+    }
+
+    /// The `[broadcast]` values.
+    fn check_broadcast(
+        &self,
+        bad: &dyn Fn(&str, String) -> Result<(), BridgeError>,
+    ) -> Result<(), BridgeError> {
+        let b = &self.broadcast;
+        if !(b.radius_m.is_finite() && b.radius_m > 0.0) {
+            return bad(
+                "broadcast.radius_m",
+                format!("must be a finite distance > 0 metres (got {})", b.radius_m),
+            );
+        }
+        for (k, polygon) in b.geofence.iter().enumerate() {
+            if polygon.len() < 3 {
+                return bad(
+                    "broadcast.geofence",
+                    format!(
+                        "polygon {} has {} corner(s); it needs at least 3",
+                        k + 1,
+                        polygon.len()
+                    ),
+                );
+            }
+            for &[lat, lon] in polygon {
+                if !(lat.abs() <= 90.0 && lon.abs() <= 180.0) {
+                    return bad(
+                        "broadcast.geofence",
+                        format!(
+                            "polygon {}: [{lat}, {lon}] is no [latitude, longitude] in degrees \
+                             (within ±90°, ±180°)",
+                            k + 1
+                        ),
+                    );
+                }
+            }
         }
         Ok(())
     }

@@ -88,6 +88,16 @@ impl CoreLog {
                     tracing::info!(car = %hex_id(*car), held_back = held, "car silent; taken out of the simulation");
                 }
             }
+            // Every change, unlimited: the field team must see each one.
+            CoreEvent::BroadcastChanged { on: false } => {
+                tracing::info!(
+                    "virtual broadcast STOPPED: no virtual BSM is sent until resumed \
+                     (SIGUSR2 or `resume` on <prefix>/control/broadcast)"
+                );
+            }
+            CoreEvent::BroadcastChanged { on: true } => {
+                tracing::info!("virtual broadcast resumed");
+            }
             CoreEvent::EncodeFailed { vehicle, error } => {
                 if let Some(held) = self.errors.allow(now) {
                     tracing::error!(%error, vehicle, held_back = held, "BSM did not encode");

@@ -8,7 +8,7 @@ use crate::core_log::CoreLog;
 use crate::error::BridgeError;
 use crate::recorder::Recorder;
 use crate::stats::{BridgeStats, MqttStats};
-use bridge_core::{CoreEvent, StepOutput};
+use bridge_core::{BroadcastCommand, CoreEvent, StepOutput};
 use recordings::{Record, Transport};
 use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
 use std::sync::{Arc, Mutex};
@@ -17,6 +17,14 @@ use transport::{
     topics, EmbeddedBroker, Framing, Inbound, LatestQueue, LogLimiter, MqttLink, MqttUrl,
     RxCounters, UdpRx, UdpTx,
 };
+
+/// Broadcast control messages taken per step at most; newest win.
+const CONTROL_PER_STEP: usize = 64;
+
+/// The kill switch's MQTT topic under `prefix`.
+pub fn control_topic(prefix: &str) -> String {
+    format!("{prefix}/control/broadcast")
+}
 
 /// Received datagrams waiting for the next step at most; newest win.
 const INBOUND_QUEUE: usize = 1024;
@@ -47,6 +55,10 @@ struct MqttSide {
     /// The bridge's own address in the recording.
     local: SocketAddr,
     max_payload_bytes: usize,
+    /// The kill switch's own subscription (`<prefix>/control/broadcast`):
+    /// a link of its own, so no flood of car BSMs can push a `stop` out of
+    /// the intake cap.
+    control: Option<MqttLink>,
     // Kept alive for the run.
     _embedded: Option<EmbeddedBroker>,
 }
@@ -79,6 +91,7 @@ pub struct BridgeIo {
     /// Received datagrams / messages taken in per step at most.
     intake_per_step: usize,
     send_log: LogLimiter,
+    control_log: LogLimiter,
     core_log: CoreLog,
 }
 
@@ -118,6 +131,7 @@ impl BridgeIo {
             mqtt,
             intake_per_step,
             send_log: LogLimiter::default(),
+            control_log: LogLimiter::default(),
             core_log: CoreLog::default(),
         })
     }
@@ -140,10 +154,12 @@ impl BridgeIo {
                 broker,
                 local,
                 max_payload_bytes: usize::MAX,
+                control: None,
                 _embedded: None,
             }),
             intake_per_step: usize::MAX,
             send_log: LogLimiter::default(),
+            control_log: LogLimiter::default(),
             core_log: CoreLog::default(),
         }
     }
@@ -209,6 +225,39 @@ impl BridgeIo {
             }
         }
         inbound
+    }
+
+    /// The kill switch's commands received over MQTT since the last call,
+    /// in order; payloads that are neither `stop` nor `resume` are counted
+    /// (`broadcast_control_ignored`), logged at a limited rate and dropped.
+    pub fn take_control(&mut self, stats: &mut BridgeStats) -> Vec<BroadcastCommand> {
+        let Some(control) = self.mqtt.as_mut().and_then(|m| m.control.as_mut()) else {
+            return Vec::new();
+        };
+        let (messages, dropped) = control.take_newest(CONTROL_PER_STEP);
+        // Older commands pushed out by newer ones: the newest decide.
+        stats.broadcast_control_ignored += dropped as u64;
+        let mut commands = Vec::with_capacity(messages.len());
+        for (topic, payload) in messages {
+            match BroadcastCommand::from_payload(&payload) {
+                Some(command) => {
+                    tracing::info!(%topic, ?command, "broadcast control over MQTT");
+                    commands.push(command);
+                }
+                None => {
+                    stats.broadcast_control_ignored += 1;
+                    if let Some(held) = self.control_log.allow(Instant::now()) {
+                        tracing::warn!(
+                            %topic,
+                            payload = %String::from_utf8_lossy(&payload[..payload.len().min(64)]),
+                            held_back = held,
+                            "ignored a broadcast control message: the payload must be `stop` or `resume`"
+                        );
+                    }
+                }
+            }
+        }
+        commands
     }
 
     /// Logs the step's core events at a limited rate, seen at `now`.
@@ -408,6 +457,14 @@ async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide,
         (url, None)
     };
     let link = MqttLink::connect(&url, &m.client_id, &[topics::ego_filter(&m.prefix)]).await?;
+    let control_topic = control_topic(&m.prefix);
+    let control = MqttLink::connect(
+        &url,
+        &format!("{}-control", m.client_id),
+        std::slice::from_ref(&control_topic),
+    )
+    .await?;
+    tracing::info!(topic = %control_topic, "MQTT: broadcast control (`stop` / `resume`)");
     let broker = format!("{}:{}", url.host, url.port)
         .parse()
         .unwrap_or(SocketAddr::from((
@@ -421,6 +478,7 @@ async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide,
         broker,
         local: UNSPECIFIED,
         max_payload_bytes,
+        control: Some(control),
         _embedded: embedded,
     })
 }

@@ -8,7 +8,7 @@ use crate::pacer::Pacer;
 use crate::recorder::Recorder;
 use crate::setup;
 use crate::stats::BridgeStats;
-use bridge_core::{BridgeCore, CoreConfig, SimClock};
+use bridge_core::{BridgeCore, BroadcastFilter, CoreConfig, Geofence, SimClock};
 use sim_adapter::Simulator;
 use std::future::Future;
 use std::time::Instant as StdInstant;
@@ -48,6 +48,7 @@ pub async fn run(
             "wall"
         }
         .into(),
+        broadcast: "on".into(),
         ..Default::default()
     };
     let mut result = run_until_stopped(&config, stop, &mut stats).await;
@@ -91,6 +92,10 @@ async fn run_until_stopped(
         None => None,
     };
 
+    // Installed before the first BSM goes out: SIGUSR1's default action
+    // would end the process instead of stopping the broadcast.
+    let mut kill_switch = signal_switch()?;
+
     let (stop_tx, mut stop_rx) = watch::channel(false);
     tokio::spawn(async move {
         stop.await;
@@ -119,6 +124,15 @@ async fn run_until_stopped(
         area,
         car_area_margin_m: config.bsm.car_area_margin_m,
         vr_aware_cars: config.bsm.vr_aware_ids().into_iter().flatten().collect(),
+        broadcast: BroadcastFilter {
+            radius_m: config.broadcast.radius_m,
+            geofence: config
+                .broadcast
+                .geofence
+                .iter()
+                .map(|corners| Geofence::from_wgs84(corners, &origin))
+                .collect(),
+        },
     };
     let mut core = BridgeCore::new(sim, clock, origin, core_config);
     let mut virtual_index: u64 = 0;
@@ -174,6 +188,14 @@ async fn run_until_stopped(
             now_utc_ms() * 1000
         };
         let inbound = io.take_inbound(now_us, recorder.as_mut(), stats);
+        // The kill switch before the step: a stop heard during the last
+        // step's wait silences this step already.
+        while let Ok(on) = kill_switch.try_recv() {
+            core.set_broadcast(on);
+        }
+        for command in io.take_control(stats) {
+            core.set_broadcast(command.on());
+        }
         let out = match core.step(time_s, &inbound) {
             Ok(out) => out,
             Err(error) => break Err(BridgeError::of_step(error)),
@@ -204,6 +226,12 @@ async fn run_until_stopped(
     stats.core = *core.counters();
     stats.received.car_bsms_applied = stats.core.car_bsms_applied;
     stats.cars_now = core.car_count();
+    stats.broadcast = if core.broadcast_on() { "on" } else { "off" }.into();
+    stats.broadcast_stops = stats.core.broadcast_stops;
+    stats.broadcast_resumes = stats.core.broadcast_resumes;
+    stats.steps_silenced = stats.core.steps_silenced;
+    stats.thinned_out_of_range = stats.core.thinned_out_of_range;
+    stats.thinned_geofence = stats.core.thinned_geofence;
     stats.dropped.undecodable += stats.core.inbound_undecodable;
     stats.dropped.own_echo = stats.core.inbound_own_echo;
     stats.dropped.unassigned_virtual = stats.core.inbound_unassigned_virtual;
@@ -217,6 +245,32 @@ async fn run_until_stopped(
     }
     stats.stopped_by = ended?;
     Ok(())
+}
+
+/// SIGUSR1 (stop) and SIGUSR2 (resume) as the broadcast state they ask
+/// for, in the order they came.
+fn signal_switch() -> Result<tokio::sync::mpsc::UnboundedReceiver<bool>, BridgeError> {
+    use tokio::signal::unix::{signal, SignalKind};
+    let install = |kind: SignalKind, name: &str| {
+        signal(kind).map_err(BridgeError::io(format!("installing the {name} handler")))
+    };
+    let mut stop = install(SignalKind::user_defined1(), "SIGUSR1")?;
+    let mut resume = install(SignalKind::user_defined2(), "SIGUSR2")?;
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    tokio::spawn(async move {
+        loop {
+            let (on, name) = tokio::select! {
+                Some(()) = stop.recv() => (false, "SIGUSR1"),
+                Some(()) = resume.recv() => (true, "SIGUSR2"),
+                else => break,
+            };
+            tracing::info!(signal = name, "broadcast control: {}", if on { "resume" } else { "stop" });
+            if tx.send(on).is_err() {
+                break;
+            }
+        }
+    });
+    Ok(rx)
 }
 
 /// Writes the counters as pretty JSON.

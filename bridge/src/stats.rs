@@ -105,6 +105,20 @@ pub struct BridgeStats {
     pub recorded: Option<u64>,
     /// Cars in the simulation at the end.
     pub cars_now: usize,
+    /// The kill switch at the end: `on` (virtual BSMs sent) or `off`.
+    pub broadcast: String,
+    /// Times the kill switch stopped the virtual BSMs.
+    pub broadcast_stops: u64,
+    /// Times it resumed them.
+    pub broadcast_resumes: u64,
+    /// Steps run with the broadcast stopped.
+    pub steps_silenced: u64,
+    /// MQTT control messages that were neither `stop` nor `resume`.
+    pub broadcast_control_ignored: u64,
+    /// Virtual BSMs left out: no car within `broadcast.radius_m`.
+    pub thinned_out_of_range: u64,
+    /// Virtual BSMs left out: outside every `broadcast.geofence` polygon.
+    pub thinned_geofence: u64,
     /// Why the loop ended: `duration`, `ctrl-c` or `error`.
     pub stopped_by: String,
     /// The error that stopped the run, when one did.
@@ -121,7 +135,9 @@ impl BridgeStats {
              received: {} UDP datagrams ({} frames), {} MQTT messages; {} car BSMs applied, \
              {} car(s) joined\n  \
              dropped: stranger {}, oversize {}, undecodable {}, own echo {} ({} never assigned here), \
-             outside area {}, car limit {}, rejected {}, overflow {}, intake cap {}",
+             outside area {}, car limit {}, rejected {}, overflow {}, intake cap {}\n  \
+             broadcast: {} at exit, stopped {} time(s), resumed {} time(s), {} step(s) silenced, \
+             {} control message(s) ignored; thinned: out of range {}, outside geofence {}",
             self.stopped_by,
             self.sim_time_s,
             self.steps,
@@ -145,6 +161,13 @@ impl BridgeStats {
             self.dropped.rejected,
             self.dropped.inbound_overflow,
             self.dropped.intake_overflow,
+            self.broadcast,
+            self.broadcast_stops,
+            self.broadcast_resumes,
+            self.steps_silenced,
+            self.broadcast_control_ignored,
+            self.thinned_out_of_range,
+            self.thinned_geofence,
         )
     }
 }
