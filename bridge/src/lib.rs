@@ -30,13 +30,13 @@ mod sumo_calibration;
 
 pub use bridge_core::{
     car_state, external_id, geodesy, hex_id, sumo_grid, temporary_id, vr_tag_of, BridgeCore,
-    BroadcastCommand, BroadcastFilter, BsmBuilder, Geofence, CoreConfig, CoreCounters, CoreEvent, Intake, IntakeError, LocalOrigin, OutFrame,
-    SimArea, SimClock, StepOutput, Wgs84,
+    BroadcastCommand, BroadcastFilter, BsmBuilder, CoreConfig, CoreCounters, CoreEvent, Geofence,
+    Intake, IntakeError, LocalOrigin, OutFrame, SimArea, SimClock, StepOutput, Wgs84,
 };
 pub use config::{
-    parse_udp_url, BridgeConfig, BroadcastConfig, BsmConfig, ClockConfig, IfmConfig, ListenConfig, MqttConfig,
-    ObuConfig, OriginConfig, Overrides, SimKind, SimulatorConfig, MAX_CARS, MAX_DATAGRAMS_PER_STEP,
-    MAX_DATAGRAM_BYTES, TX_CHANNELS,
+    parse_udp_url, BridgeConfig, BroadcastConfig, BsmConfig, ClockConfig, IfmConfig, ListenConfig,
+    MqttConfig, ObuConfig, OriginConfig, Overrides, SimKind, SimulatorConfig, MAX_CARS,
+    MAX_DATAGRAMS_PER_STEP, MAX_DATAGRAM_BYTES, TX_CHANNELS,
 };
 pub use core_log::CoreLog;
 pub use error::BridgeError;

@@ -264,7 +264,11 @@ fn signal_switch() -> Result<tokio::sync::mpsc::UnboundedReceiver<bool>, BridgeE
                 Some(()) = resume.recv() => (true, "SIGUSR2"),
                 else => break,
             };
-            tracing::info!(signal = name, "broadcast control: {}", if on { "resume" } else { "stop" });
+            tracing::info!(
+                signal = name,
+                "broadcast control: {}",
+                if on { "resume" } else { "stop" }
+            );
             if tx.send(on).is_err() {
                 break;
             }

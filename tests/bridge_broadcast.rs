@@ -1,0 +1,622 @@
+//! The kill switch through the CLI: SIGUSR1 stops every virtual vehicle's
+//! BSM within one step, SIGUSR2 brings them back, the same over MQTT
+//! (`<prefix>/control/broadcast`), and the shipped head unit goes SAFE once
+//! they stop. The relevance radius thins the traffic once a car is heard.
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use test_support::{free_tcp_port, free_udp_port, wait_or_kill, Exited, Mosquitto, Scratch};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// One bridge step at the shipped 10 Hz.
+const STEP: Duration = Duration::from_millis(100);
+/// What a shared, loaded 2-core machine may add to a step's sending.
+const MARGIN: Duration = Duration::from_millis(300);
+
+fn unix_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64
+}
+
+/// Arrival times (unix ms) of every datagram on a loopback socket, kept
+/// by a thread of its own.
+struct Counter {
+    addr: std::net::SocketAddr,
+    arrivals: Arc<Mutex<Vec<i64>>>,
+}
+
+impl Counter {
+    fn start() -> Counter {
+        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let addr = socket.local_addr().unwrap();
+        let arrivals = Arc::new(Mutex::new(Vec::new()));
+        let a = arrivals.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while socket.recv_from(&mut buf).is_ok() {
+                a.lock().unwrap().push(unix_ms());
+            }
+        });
+        Counter { addr, arrivals }
+    }
+
+    fn count(&self) -> usize {
+        self.arrivals.lock().unwrap().len()
+    }
+
+    fn after(&self, unix_ms: i64) -> Vec<i64> {
+        let a = self.arrivals.lock().unwrap();
+        a.iter().copied().filter(|&t| t > unix_ms).collect()
+    }
+
+    fn last(&self) -> Option<i64> {
+        self.arrivals.lock().unwrap().last().copied()
+    }
+
+    /// Waits (20 s at most: a debug build warming the simulator up) for
+    /// the first datagram.
+    fn wait_first(&self, bridge_log: &Path) {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while self.count() == 0 {
+            assert!(
+                Instant::now() < deadline,
+                "the bridge sent nothing; log:\n{}",
+                std::fs::read_to_string(bridge_log).unwrap_or_default()
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+fn signal(child: &Child, name: &str) -> i64 {
+    let at = unix_ms();
+    let status = Command::new("kill")
+        .arg(format!("-{name}"))
+        .arg(child.id().to_string())
+        .status()
+        .expect("kill runs");
+    assert!(status.success(), "kill -{name}");
+    at
+}
+
+fn bridge(args: &[&str], log: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("bridge")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).unwrap())
+        .spawn()
+        .expect("vrbridge runs")
+}
+
+fn finish(mut child: Child, log: &Path) -> String {
+    let exited = wait_or_kill(&mut child, Duration::from_secs(60));
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    match exited {
+        Exited::Itself(status) => assert!(status.success(), "{text}"),
+        Exited::Killed => panic!("the bridge did not end; log:\n{text}"),
+    }
+    text
+}
+
+fn stats(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Traffic already on the network when the bridge goes live.
+fn warm_config(scratch: &Scratch) -> PathBuf {
+    scratch.write("bridge.toml", "[simulator]\nwarmup_s = 60.0\n")
+}
+
+#[test]
+fn sigusr1_silences_the_bridge_within_a_step_and_sigusr2_brings_it_back() {
+    let scratch = Scratch::new("broadcast-signals");
+    let rx = Counter::start();
+    let stats_path = scratch.join("stats.json");
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            warm_config(&scratch).to_str().unwrap(),
+            "--obu",
+            &format!("udp://{}", rx.addr),
+            "--duration",
+            "7",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        &log,
+    );
+    rx.wait_first(&log);
+    std::thread::sleep(Duration::from_millis(500));
+
+    let stopped_at = signal(&child, "USR1");
+    std::thread::sleep(Duration::from_millis(1500));
+    let late = rx.after(stopped_at + (STEP + MARGIN).as_millis() as i64);
+    let last = rx.last().unwrap();
+    eprintln!("last datagram {} ms after SIGUSR1", last - stopped_at);
+    assert!(
+        late.is_empty(),
+        "{} datagram(s) more than a step after SIGUSR1, the last {} ms after",
+        late.len(),
+        last - stopped_at
+    );
+
+    let resumed_at = signal(&child, "USR2");
+    std::thread::sleep(Duration::from_millis(1000));
+    let back = rx.after(resumed_at);
+    assert!(!back.is_empty(), "BSMs again after SIGUSR2");
+    eprintln!("first datagram {} ms after SIGUSR2", back[0] - resumed_at);
+    assert!(back[0] - resumed_at <= (STEP + MARGIN).as_millis() as i64);
+
+    // Stopped again, and left so at the end.
+    signal(&child, "USR1");
+    let text = finish(child, &log);
+    let s = stats(&stats_path);
+    assert_eq!(s["broadcast"], "off", "{s:#}");
+    assert_eq!(s["broadcast_stops"], 2, "{s:#}");
+    assert_eq!(s["broadcast_resumes"], 1, "{s:#}");
+    let silenced = s["steps_silenced"].as_u64().unwrap();
+    assert!(silenced >= 12, "about 1.5 s and the tail: {silenced} steps");
+    let sent = s["sent"]["udp"][rx.addr.to_string()].as_u64().unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(sent as usize, rx.count(), "{s:#}");
+    assert_eq!(
+        text.matches("virtual broadcast STOPPED").count(),
+        2,
+        "{text}"
+    );
+    assert_eq!(text.matches("virtual broadcast resumed").count(), 1);
+    assert!(
+        text.contains("broadcast: off at exit, stopped 2 time(s), resumed 1 time(s)"),
+        "{text}"
+    );
+}
+
+/// The test's MQTT client on the broker: counts the virtual BSMs it hears
+/// (arrival times) and publishes control payloads.
+struct MqttClient {
+    arrivals: Arc<Mutex<Vec<i64>>>,
+    publish: std::sync::mpsc::Sender<String>,
+}
+
+impl MqttClient {
+    fn connect(port: u16) -> MqttClient {
+        let arrivals = Arc::new(Mutex::new(Vec::new()));
+        let a = arrivals.clone();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let (publish, to_publish) = std::sync::mpsc::channel::<String>();
+        std::thread::spawn(move || {
+            let rt = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .unwrap();
+            rt.block_on(async move {
+                let url: transport::MqttUrl = format!("mqtt://127.0.0.1:{port}").parse().unwrap();
+                let mut link = transport::MqttLink::connect(
+                    &url,
+                    "broadcast-test",
+                    &["vrbridge/bsm/virtual/#".to_string()],
+                )
+                .await
+                .expect("the test's client connects");
+                ready_tx.send(()).unwrap();
+                loop {
+                    while let Ok(payload) = to_publish.try_recv() {
+                        assert!(
+                            link.publish("vrbridge/control/broadcast".into(), payload.into_bytes())
+                        );
+                    }
+                    let (messages, dropped) = link.take_newest(usize::MAX);
+                    let now = unix_ms();
+                    a.lock()
+                        .unwrap()
+                        .extend(std::iter::repeat_n(now, messages.len() + dropped));
+                    tokio::time::sleep(Duration::from_millis(5)).await;
+                }
+            });
+        });
+        ready_rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("connected");
+        MqttClient { arrivals, publish }
+    }
+
+    /// Publishes `payload` on the control topic; returns when, unix ms.
+    fn control(&self, payload: &str) -> i64 {
+        let at = unix_ms();
+        self.publish.send(payload.into()).unwrap();
+        at
+    }
+
+    fn heard(&self) -> usize {
+        self.arrivals.lock().unwrap().len()
+    }
+
+    fn heard_after(&self, unix_ms: i64) -> usize {
+        self.arrivals
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|&&t| t > unix_ms)
+            .count()
+    }
+}
+
+#[test]
+fn stop_and_resume_over_mqtt() {
+    const TEST: &str = "stop_and_resume_over_mqtt";
+    let port = free_tcp_port();
+    let Some(_broker) = Mosquitto::start(TEST, port) else {
+        return;
+    };
+    let scratch = Scratch::new("broadcast-mqtt");
+    let client = MqttClient::connect(port);
+    let stats_path = scratch.join("stats.json");
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            warm_config(&scratch).to_str().unwrap(),
+            "--mqtt",
+            &format!("mqtt://127.0.0.1:{port}"),
+            "--duration",
+            "6",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        &log,
+    );
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while client.heard() == 0 {
+        assert!(
+            Instant::now() < deadline,
+            "nothing published; log:\n{}",
+            std::fs::read_to_string(&log).unwrap_or_default()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let after = |t: i64| client.heard_after(t);
+
+    client.control("pause please");
+    let stopped_at = client.control("stop");
+    std::thread::sleep(Duration::from_millis(1500));
+    let late = after(stopped_at + (STEP + MARGIN).as_millis() as i64);
+    assert_eq!(late, 0, "virtual BSMs published a step after `stop`");
+
+    let resumed_at = client.control("resume");
+    std::thread::sleep(Duration::from_millis(1000));
+    assert!(after(resumed_at) > 0, "virtual BSMs again after `resume`");
+
+    let text = finish(child, &log);
+    let s = stats(&stats_path);
+    assert_eq!(s["broadcast"], "on", "{s:#}");
+    assert_eq!(s["broadcast_stops"], 1, "{s:#}");
+    assert_eq!(s["broadcast_resumes"], 1, "{s:#}");
+    assert_eq!(s["broadcast_control_ignored"], 1, "{s:#}");
+    assert!(s["steps_silenced"].as_u64().unwrap() >= 10, "{s:#}");
+    assert!(
+        text.contains("ignored a broadcast control message"),
+        "{text}"
+    );
+    assert!(text.contains("virtual broadcast STOPPED"), "{text}");
+}
+
+/// A car's BSM at local (`x_m`, `y_m`) of the shipped origin, stamped now.
+fn car_bsm(x_m: f64, y_m: f64, msg_count: u8) -> Vec<u8> {
+    let origin = bridge::LocalOrigin::new(
+        bridge::Wgs84 {
+            latitude_deg: 42.2995,
+            longitude_deg: -83.6985,
+        },
+        250.0,
+    );
+    let p = origin.to_wgs84(x_m, y_m);
+    j2735::Bsm {
+        msg_count,
+        temporary_id: [0x43, 0x41, 0x52, 7],
+        sec_mark_ms: Some(j2735::sec_mark_of(unix_ms())),
+        latitude_deg: Some(p.latitude_deg),
+        longitude_deg: Some(p.longitude_deg),
+        speed_mps: Some(0.0),
+        heading_deg: Some(90.0),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+#[test]
+fn once_a_car_is_heard_only_vehicles_within_the_radius_are_sent() {
+    const RADIUS_M: f64 = 150.0;
+    let scratch = Scratch::new("broadcast-radius");
+    let config = scratch.write(
+        "bridge.toml",
+        format!("[simulator]\nwarmup_s = 120.0\n\n[broadcast]\nradius_m = {RADIUS_M}\n"),
+    );
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let obu = socket.local_addr().unwrap();
+    let listen = free_udp_port();
+    let stats_path = scratch.join("stats.json");
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--obu",
+            &format!("udp://{obu}"),
+            "--listen",
+            &format!("udp://127.0.0.1:{listen}"),
+            "--duration",
+            "5",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        &log,
+    );
+    let origin = bridge::LocalOrigin::new(
+        bridge::Wgs84 {
+            latitude_deg: 42.2995,
+            longitude_deg: -83.6985,
+        },
+        250.0,
+    );
+    socket
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut buf = [0u8; 4096];
+    let mut before = Vec::new();
+    while before.len() < 200 {
+        assert!(Instant::now() < deadline, "the bridge sends nothing");
+        if let Ok(n) = socket.recv(&mut buf) {
+            before.push(j2735::Bsm::decode(&buf[..n]).unwrap());
+        }
+    }
+    let far = |bsm: &j2735::Bsm, car: (f64, f64)| {
+        let (x, y) = origin.to_local(bridge::Wgs84 {
+            latitude_deg: bsm.latitude_deg.unwrap(),
+            longitude_deg: bsm.longitude_deg.unwrap(),
+        });
+        ((x - car.0).powi(2) + (y - car.1).powi(2)).sqrt()
+    };
+    // The car parks on the main route at x = 400 m; before it is heard the
+    // traffic further away goes out too.
+    let car = (400.0, 143.36);
+    assert!(
+        before.iter().any(|b| far(b, car) > RADIUS_M + 50.0),
+        "far traffic before the car"
+    );
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut sent_at = None;
+    let mut after_join = Vec::new();
+    let start = Instant::now();
+    let mut k = 0u8;
+    while start.elapsed() < Duration::from_secs(2) {
+        tx.send_to(&car_bsm(car.0, car.1, k), ("127.0.0.1", listen))
+            .unwrap();
+        k = (k + 1) % 128;
+        sent_at.get_or_insert_with(Instant::now);
+        let until = Instant::now() + STEP;
+        while Instant::now() < until {
+            if let Ok(n) = socket.recv(&mut buf) {
+                // Two steps after the first car BSM it is in.
+                if sent_at.unwrap().elapsed() > 2 * STEP + MARGIN {
+                    after_join.push(j2735::Bsm::decode(&buf[..n]).unwrap());
+                }
+            }
+        }
+    }
+    let text = finish(child, &log);
+    let s = stats(&stats_path);
+    assert_eq!(s["core"]["cars_joined"], 1, "{s:#}\n{text}");
+    assert!(s["thinned_out_of_range"].as_u64().unwrap() > 0, "{s:#}");
+    assert!(
+        !after_join.is_empty(),
+        "vehicles near the car are still sent"
+    );
+    let worst = after_join
+        .iter()
+        .map(|b| far(b, car))
+        .fold(0.0f64, f64::max);
+    // The filter looks at the position the BSM carries (to 1e-7°: cm).
+    assert!(worst <= RADIUS_M + 0.1, "a BSM {worst:.1} m from the car");
+}
+
+#[test]
+fn a_radius_that_is_no_distance_is_refused_naming_the_field_and_file() {
+    let scratch = Scratch::new("broadcast-bad-radius");
+    for bad in ["0.0", "-5.0", "nan", "inf"] {
+        let config = scratch.write("bad.toml", format!("[broadcast]\nradius_m = {bad}\n"));
+        let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+            .args(["bridge", "--config", config.to_str().unwrap()])
+            .args(["--virtual-clock", "--duration", "0"])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{bad} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("broadcast.radius_m"), "{bad}: {err}");
+        assert!(err.contains(config.to_str().unwrap()), "{bad}: {err}");
+    }
+    let config = scratch.write(
+        "fence.toml",
+        "[broadcast]\ngeofence = [[[42.29, -83.70], [42.30, -83.70]]]\n",
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["bridge", "--config", config.to_str().unwrap()])
+        .args(["--virtual-clock", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("broadcast.geofence") && err.contains("at least 3"),
+        "{err}"
+    );
+}
+
+/// `seconds` of the car model's GPS at 10 Hz, cruising along the shipped
+/// route: the head unit has a fix all through the run.
+fn nmea_file(scratch: &Scratch, seconds: usize) -> PathBuf {
+    let text =
+        std::fs::read_to_string(Path::new(ROOT).join("vehicle/examples/mcity.toml")).unwrap();
+    let config = vehicle::config::Config::parse(&text).unwrap();
+    let route = config.route().unwrap();
+    let mut plant = vehicle::plant::Plant::new(config.plant, 20.0, 10.0);
+    let t0_ms = 1_702_566_000_000;
+    let mut nmea = String::new();
+    for k in 0..seconds * 10 {
+        nmea.push_str(&plant.nmea(&route, t0_ms + k as i64 * 100).concat());
+        for _ in 0..5 {
+            plant.step(10.0, 0.02);
+        }
+    }
+    scratch.write("gps.nmea", nmea)
+}
+
+/// (unix µs, Mode) of every VRB_SpeedCommand in a candump log.
+fn modes(log: &Path) -> Vec<(i64, f64)> {
+    use vehicle::can::{candump::parse_line, dbc::Database, VRBRIDGE_DBC};
+    let db = Database::parse(VRBRIDGE_DBC).unwrap();
+    std::fs::read_to_string(log)
+        .unwrap()
+        .lines()
+        .filter_map(|line| {
+            let (unix_us, _, frame) = parse_line(line).expect("a candump line");
+            let message = db.message_by_id(frame.id).expect("a frame of our DBC");
+            (message.name == "VRB_SpeedCommand").then(|| {
+                let mode = message
+                    .decode(&frame)
+                    .into_iter()
+                    .find(|(n, _)| n == "Mode")
+                    .unwrap()
+                    .1;
+                (unix_us, mode)
+            })
+        })
+        .collect()
+}
+
+const ACTIVE: f64 = 1.0;
+const SAFE: f64 = 2.0;
+
+/// The shipped bridge and head unit: after a stop, the car hears no
+/// virtual vehicle and its safety layer goes SAFE within
+/// `bsm_stale_after_ms` (200 ms in the shipped mcity.toml).
+#[test]
+fn the_shipped_head_unit_goes_safe_within_its_stale_time_after_a_stop() {
+    const BSM_STALE_AFTER_MS: i64 = 200;
+    const CAN_CYCLE_MS: i64 = 20;
+    let shipped =
+        std::fs::read_to_string(Path::new(ROOT).join("vehicle/examples/mcity.toml")).unwrap();
+    assert!(shipped.contains(&format!("bsm_stale_after_ms = {BSM_STALE_AFTER_MS}")));
+    let scratch = Scratch::new("broadcast-vehicle-safe");
+    let tap = Counter::start();
+    let vehicle_port = free_udp_port();
+    let bridge_log = scratch.join("bridge.log");
+    let bridge = bridge(
+        &[
+            "--config",
+            Path::new(ROOT)
+                .join("bridge/examples/field.toml")
+                .to_str()
+                .unwrap(),
+            "--obu",
+            &format!("udp://127.0.0.1:{vehicle_port}"),
+            "--obu",
+            &format!("udp://{}", tap.addr),
+            "--framing",
+            "raw",
+            "--record",
+            scratch.join("bridge.pcapng").to_str().unwrap(),
+            "--stats-json",
+            scratch.join("bridge-stats.json").to_str().unwrap(),
+            "--duration",
+            "12",
+        ],
+        &bridge_log,
+    );
+    tap.wait_first(&bridge_log);
+    let can_log = scratch.join("can.log");
+    let vehicle_stats = scratch.join("vehicle-stats.json");
+    let gps = nmea_file(&scratch, 12);
+    let mut vehicle = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("vehicle")
+        .arg("--config")
+        .arg(Path::new(ROOT).join("vehicle/examples/mcity.toml"))
+        .arg("--bsm-in")
+        .arg(format!("udp://127.0.0.1:{vehicle_port}"))
+        .arg("--bsm-out")
+        .arg(format!("udp://127.0.0.1:{}", free_udp_port()))
+        .arg("--gps")
+        .arg(format!("nmea-file:{}", gps.display()))
+        .arg("--can")
+        .arg(format!("candump:{}", can_log.display()))
+        .args(["--duration", "7"])
+        .arg("--stats-json")
+        .arg(&vehicle_stats)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(scratch.join("vehicle.log")).unwrap())
+        .spawn()
+        .expect("vrbridge vehicle starts");
+    std::thread::sleep(Duration::from_millis(3000));
+    let stopped_at = signal(&bridge, "USR1");
+    std::thread::sleep(Duration::from_millis(1500));
+    let last_bsm_ms = tap.last().unwrap();
+    let resumed_at = signal(&bridge, "USR2");
+    let exited = wait_or_kill(&mut vehicle, Duration::from_secs(30));
+    assert!(
+        matches!(exited, Exited::Itself(s) if s.success()),
+        "vehicle: {}",
+        std::fs::read_to_string(scratch.join("vehicle.log")).unwrap_or_default()
+    );
+    signal(&bridge, "INT");
+    finish(bridge, &bridge_log);
+
+    let modes = modes(&can_log);
+    let ms = |us: i64| us / 1000;
+    // Driving on the virtual traffic before the stop.
+    let before: Vec<f64> = modes
+        .iter()
+        .filter(|(t, _)| (stopped_at - 1000..stopped_at).contains(&ms(*t)))
+        .map(|(_, m)| *m)
+        .collect();
+    let active = before.iter().filter(|m| **m == ACTIVE).count();
+    assert!(
+        before.len() > 20 && active * 10 >= before.len() * 9,
+        "ACTIVE before the stop: {active} of {}",
+        before.len()
+    );
+    let safe_at = modes
+        .iter()
+        .find(|(t, m)| ms(*t) > stopped_at && *m == SAFE)
+        .map(|(t, _)| ms(*t))
+        .expect("SAFE after the stop");
+    eprintln!(
+        "SAFE {} ms after SIGUSR1, {} ms after the last virtual BSM",
+        safe_at - stopped_at,
+        safe_at - last_bsm_ms
+    );
+    assert!(
+        safe_at - last_bsm_ms <= BSM_STALE_AFTER_MS + CAN_CYCLE_MS + 60,
+        "SAFE {} ms after the last BSM",
+        safe_at - last_bsm_ms
+    );
+    assert!(
+        safe_at - stopped_at <= (STEP + MARGIN).as_millis() as i64 + BSM_STALE_AFTER_MS,
+        "SAFE {} ms after SIGUSR1",
+        safe_at - stopped_at
+    );
+    // And SAFE until the broadcast resumed.
+    assert!(modes
+        .iter()
+        .filter(|(t, _)| (safe_at..resumed_at).contains(&ms(*t)))
+        .all(|(_, m)| *m == SAFE));
+}
