@@ -620,3 +620,72 @@ fn the_shipped_head_unit_goes_safe_within_its_stale_time_after_a_stop() {
         .filter(|(t, _)| (safe_at..resumed_at).contains(&ms(*t)))
         .all(|(_, m)| *m == SAFE));
 }
+
+#[test]
+fn an_obu_gets_no_more_than_its_budget_and_the_rest_is_counted() {
+    let scratch = Scratch::new("broadcast-budget");
+    let tight = Counter::start();
+    let open = Counter::start();
+    let config = scratch.write(
+        "bridge.toml",
+        format!(
+            "[simulator]\nwarmup_s = 120.0\n\n\
+             [[obu]]\nto = \"{}\"\nmax_bsm_per_s = 30.0\n\n\
+             [[obu]]\nto = \"{}\"\n",
+            tight.addr, open.addr
+        ),
+    );
+    let stats_path = scratch.join("stats.json");
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--virtual-clock",
+            "--duration",
+            "10",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        &log,
+    );
+    let text = finish(child, &log);
+    std::thread::sleep(Duration::from_millis(200));
+    let s = stats(&stats_path);
+    let steps = s["steps"].as_u64().unwrap();
+    let built = s["core"]["bsms_built"].as_u64().unwrap();
+    let tight_sent = s["sent"]["udp"][tight.addr.to_string()].as_u64().unwrap();
+    let open_sent = s["sent"]["udp"][open.addr.to_string()].as_u64().unwrap();
+    assert!(
+        built > 5 * steps,
+        "a busy network: {built} BSMs in {steps} steps"
+    );
+    // 30 a second at 10 Hz: 3 a step.
+    assert_eq!(tight_sent, 3 * steps, "{s:#}\n{text}");
+    assert_eq!(
+        open_sent, built,
+        "the default budget (1000/s) holds them all"
+    );
+    assert_eq!(s["thinned_budget"].as_u64().unwrap(), built - tight_sent);
+    assert_eq!(tight.count() as u64, tight_sent);
+    assert!(
+        text.contains(&format!("over budget {}", built - tight_sent)),
+        "{text}"
+    );
+
+    let bad = scratch.write(
+        "bad.toml",
+        "[[obu]]\nto = \"127.0.0.1:1516\"\nmax_bsm_per_s = 0.0\n",
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["bridge", "--config", bad.to_str().unwrap()])
+        .args(["--virtual-clock", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("obu.max_bsm_per_s") && err.contains(bad.to_str().unwrap()),
+        "{err}"
+    );
+}

@@ -111,6 +111,46 @@ impl BroadcastFilter {
     }
 }
 
+/// One radio channel's budget of BSMs per second (an OBU's), spent a step
+/// at a time: each step earns `per_s × step_s` BSMs, and what a step does
+/// not use carries over to the next up to one step's worth, so a budget
+/// below one BSM per step still sends now and then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChannelBudget {
+    per_s: f64,
+    credit: f64,
+}
+
+impl ChannelBudget {
+    /// A budget of `per_s` BSMs a second (finite, > 0).
+    pub fn new(per_s: f64) -> ChannelBudget {
+        ChannelBudget { per_s, credit: 0.0 }
+    }
+
+    /// How many of `wanted` BSMs a step of `step_s` seconds may send.
+    pub fn take(&mut self, step_s: f64, wanted: usize) -> usize {
+        let earned = self.per_s * step_s;
+        self.credit = (self.credit + earned).min(earned.max(1.0));
+        // Step times are sums of floats: 0.3 − 0.2 must still earn 3 of 30/s.
+        let n = ((self.credit + 1e-9).floor() as usize).min(wanted);
+        self.credit -= n as f64;
+        n
+    }
+}
+
+/// Which `keep` of `frames` go out over a channel budget: the nearest to a
+/// car first (the farthest are thinned first; ties and the no-car case keep
+/// the step's order). The indices come back in the step's order.
+pub fn within_budget(distances_m: &[f64], keep: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..distances_m.len()).collect();
+    if keep < order.len() {
+        order.sort_by(|&a, &b| distances_m[a].total_cmp(&distances_m[b]));
+        order.truncate(keep);
+        order.sort_unstable();
+    }
+    order
+}
+
 /// A command to the kill switch, as it comes over MQTT
 /// (`<prefix>/control/broadcast`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -151,6 +191,27 @@ mod tests {
         assert!(!g.contains(5.0, -0.1));
         assert!(!g.contains(f64::NAN, 5.0));
         assert!(!Geofence::from_local(vec![(0.0, 0.0), (1.0, 1.0)]).contains(0.5, 0.5));
+    }
+
+    #[test]
+    fn over_budget_the_farthest_go_first() {
+        let d = [50.0, 400.0, 10.0, f64::INFINITY, 200.0];
+        assert_eq!(within_budget(&d, 3), vec![0, 2, 4]);
+        assert_eq!(within_budget(&d, 9), vec![0, 1, 2, 3, 4]);
+        assert_eq!(within_budget(&[f64::INFINITY; 4], 2), vec![0, 1]);
+    }
+
+    #[test]
+    fn a_budget_is_spent_per_step_and_a_small_one_still_sends() {
+        let mut b = ChannelBudget::new(1000.0);
+        assert_eq!(b.take(0.1, 500), 100);
+        assert_eq!(b.take(0.1, 30), 30);
+        assert_eq!(b.take(0.1, 500), 100, "no more than a step's worth carried");
+        let mut c = ChannelBudget::new(30.0);
+        assert_eq!(c.take(0.3 - 0.2, 10), 3, "float step times");
+        let mut small = ChannelBudget::new(5.0);
+        let sent: usize = (0..20).map(|_| small.take(0.1, 10)).sum();
+        assert_eq!(sent, 10, "5 a second over 2 s");
     }
 
     #[test]

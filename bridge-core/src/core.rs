@@ -54,12 +54,15 @@ impl Default for CoreConfig {
 }
 
 /// One encoded BSM to send.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct OutFrame {
     /// The vehicle's TemporaryID (the MQTT topic's id).
     pub temporary_id: [u8; 4],
     /// The bare UPER MessageFrame.
     pub frame: Vec<u8>,
+    /// Distance to the nearest car in the simulation, metres (infinite
+    /// with no car): over a channel budget the farthest are thinned first.
+    pub distance_to_car_m: f64,
 }
 
 /// What one step produced.
@@ -92,6 +95,15 @@ pub enum Intake {
     CarLimit,
     /// A BSM the simulator could not take (no position, bad values).
     Rejected,
+}
+
+/// Distance from (`x_m`, `y_m`) to the nearest of `cars_m`, metres;
+/// infinite with none.
+fn nearest_m(x_m: f64, y_m: f64, cars_m: &[(f64, f64)]) -> f64 {
+    cars_m
+        .iter()
+        .map(|&(cx, cy)| (x_m - cx).hypot(y_m - cy))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// A car in the simulation: when and where it was last heard.
@@ -364,6 +376,7 @@ impl<S: Simulator> BridgeCore<S> {
                 Ok(frame) => frames.push(OutFrame {
                     temporary_id: bsm.temporary_id,
                     frame,
+                    distance_to_car_m: nearest_m(state.x_m, state.y_m, &cars),
                 }),
                 Err(error) => {
                     self.counters.encode_errors += 1;

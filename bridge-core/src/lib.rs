@@ -32,7 +32,9 @@ mod sim_area;
 mod sim_clock;
 pub mod sumo_grid;
 
-pub use broadcast::{BroadcastCommand, BroadcastFilter, Geofence, Verdict};
+pub use broadcast::{
+    within_budget, BroadcastCommand, BroadcastFilter, ChannelBudget, Geofence, Verdict,
+};
 pub use bsm_builder::{temporary_id, vr_tag_of, BsmBuilder};
 pub use car_intake::{car_state, external_id, hex_id, IntakeError};
 pub use core::{BridgeCore, CoreConfig, Intake, OutFrame, StepOutput};

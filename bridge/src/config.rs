@@ -246,10 +246,18 @@ pub struct ObuConfig {
     /// `raw` or `ifm`.
     #[serde(default = "default_framing")]
     pub framing: String,
+    /// BSMs a second at most on this OBU's channel (finite, > 0); over it,
+    /// the virtual vehicles farthest from any car are thinned first.
+    #[serde(default = "default_max_bsm_per_s")]
+    pub max_bsm_per_s: f64,
 }
 
 fn default_framing() -> String {
     "raw".into()
+}
+
+fn default_max_bsm_per_s() -> f64 {
+    1000.0
 }
 
 /// The ifm section (RSU 4.1 Immediate Forward).
@@ -453,12 +461,17 @@ impl BridgeConfig {
         }
         if !o.obu.is_empty() {
             let framing = self.obu.first().map(|e| e.framing.clone());
+            let budget = self
+                .obu
+                .first()
+                .map_or_else(default_max_bsm_per_s, |e| e.max_bsm_per_s);
             self.obu = o
                 .obu
                 .iter()
                 .map(|to| ObuConfig {
                     to: to.strip_prefix("udp://").unwrap_or(to).to_string(),
                     framing: framing.clone().unwrap_or_else(default_framing),
+                    max_bsm_per_s: budget,
                 })
                 .collect();
         }
@@ -607,6 +620,15 @@ impl BridgeConfig {
                 Ok(to) => to,
                 Err(_) => return bad(field, format!("`{}` is no HOST:PORT", obu.to)),
             };
+            if !(obu.max_bsm_per_s.is_finite() && obu.max_bsm_per_s > 0.0) {
+                return bad(
+                    "obu.max_bsm_per_s",
+                    format!(
+                        "obu {}: must be a finite rate > 0 BSMs a second (got {})",
+                        obu.to, obu.max_bsm_per_s
+                    ),
+                );
+            }
             if to.port() == 0 {
                 return bad(field, format!("`{}`: port 0 is no destination", obu.to));
             }

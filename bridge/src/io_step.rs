@@ -8,7 +8,7 @@ use crate::core_log::CoreLog;
 use crate::error::BridgeError;
 use crate::recorder::Recorder;
 use crate::stats::{BridgeStats, MqttStats};
-use bridge_core::{BroadcastCommand, CoreEvent, StepOutput};
+use bridge_core::{within_budget, BroadcastCommand, ChannelBudget, CoreEvent, StepOutput};
 use recordings::{Record, Transport};
 use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
 use std::sync::{Arc, Mutex};
@@ -69,16 +69,10 @@ struct UdpOutput {
     v4: Option<UdpTx>,
     v6: Option<UdpTx>,
     obus: Vec<(SocketAddr, Framing)>,
-}
-
-impl UdpOutput {
-    fn socket_for(&self, to: &SocketAddr) -> Option<&UdpTx> {
-        if to.is_ipv4() {
-            self.v4.as_ref()
-        } else {
-            self.v6.as_ref()
-        }
-    }
+    /// Each OBU's channel budget, in `obus` order.
+    budgets: Vec<ChannelBudget>,
+    /// The simulation time of the last step sent, seconds.
+    last_time_s: Option<f64>,
 }
 
 /// The bridge's transports: what one step reads and writes besides the
@@ -276,14 +270,32 @@ impl BridgeIo {
         stats: &mut BridgeStats,
         mut on_published: impl FnMut(&[u8]),
     ) {
-        let udp = &self.udp_out;
-        for (to, framing) in &udp.obus {
-            let Some(tx) = udp.socket_for(to) else {
+        // The time the budgets earn: the step (skipped ticks included, up
+        // to a second; the first step counts as the usual 0.1 s).
+        let dt_s = self
+            .udp_out
+            .last_time_s
+            .map_or(0.1, |last| (out.time_s - last).clamp(0.0, 1.0));
+        self.udp_out.last_time_s = Some(out.time_s);
+        let udp = &mut self.udp_out;
+        let distances: Vec<f64> = out.frames.iter().map(|f| f.distance_to_car_m).collect();
+        for (k, (to, framing)) in udp.obus.iter().enumerate() {
+            let keep = match udp.budgets.get_mut(k) {
+                Some(budget) => budget.take(dt_s, out.frames.len()),
+                None => out.frames.len(),
+            };
+            stats.thinned_budget += (out.frames.len() - keep) as u64;
+            let chosen = within_budget(&distances, keep);
+            let Some(tx) = (if to.is_ipv4() {
+                udp.v4.as_ref()
+            } else {
+                udp.v6.as_ref()
+            }) else {
                 continue;
             };
             let local = tx.local_addr().unwrap_or(UNSPECIFIED);
             let mut sent = 0u64;
-            for f in &out.frames {
+            for f in chosen.iter().map(|&i| &out.frames[i]) {
                 let datagram = match framing {
                     Framing::Raw => std::borrow::Cow::Borrowed(&f.frame[..]),
                     Framing::Ifm => std::borrow::Cow::Owned(tx.datagram(&f.frame, *framing)),
@@ -365,6 +377,7 @@ impl BridgeIo {
 
 async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError> {
     let mut obus = Vec::new();
+    let mut budgets = Vec::new();
     for obu in &config.obu {
         let to = crate::config::parse_udp_url(&obu.to)?;
         let framing = obu
@@ -372,6 +385,7 @@ async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError
             .parse::<Framing>()
             .map_err(|e| BridgeError::Config(e.to_string()))?;
         obus.push((to, framing));
+        budgets.push(ChannelBudget::new(obu.max_bsm_per_s));
     }
     let ifm = j2735::ifm::IfmSettings {
         message_type: "BSM".into(),
@@ -402,7 +416,13 @@ async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError
     for (to, framing) in &obus {
         tracing::info!(%to, %framing, "sending virtual vehicles' BSMs over UDP");
     }
-    Ok(UdpOutput { v4, v6, obus })
+    Ok(UdpOutput {
+        v4,
+        v6,
+        obus,
+        budgets,
+        last_time_s: None,
+    })
 }
 
 async fn open_udp_input(config: &BridgeConfig) -> Result<Option<UdpInput>, BridgeError> {

@@ -119,6 +119,9 @@ pub struct BridgeStats {
     pub thinned_out_of_range: u64,
     /// Virtual BSMs left out: outside every `broadcast.geofence` polygon.
     pub thinned_geofence: u64,
+    /// Virtual BSMs not sent to an OBU over its `max_bsm_per_s` (summed
+    /// over the OBUs).
+    pub thinned_budget: u64,
     /// Why the loop ended: `duration`, `ctrl-c` or `error`.
     pub stopped_by: String,
     /// The error that stopped the run, when one did.
@@ -137,7 +140,7 @@ impl BridgeStats {
              dropped: stranger {}, oversize {}, undecodable {}, own echo {} ({} never assigned here), \
              outside area {}, car limit {}, rejected {}, overflow {}, intake cap {}\n  \
              broadcast: {} at exit, stopped {} time(s), resumed {} time(s), {} step(s) silenced, \
-             {} control message(s) ignored; thinned: out of range {}, outside geofence {}",
+             {} control message(s) ignored; thinned: out of range {}, outside geofence {}, over budget {}",
             self.stopped_by,
             self.sim_time_s,
             self.steps,
@@ -168,6 +171,7 @@ impl BridgeStats {
             self.broadcast_control_ignored,
             self.thinned_out_of_range,
             self.thinned_geofence,
+            self.thinned_budget,
         )
     }
 }
