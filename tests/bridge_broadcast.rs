@@ -689,3 +689,80 @@ fn an_obu_gets_no_more_than_its_budget_and_the_rest_is_counted() {
         "{err}"
     );
 }
+
+#[test]
+fn outside_the_geofence_no_virtual_vehicle_is_sent() {
+    let scratch = Scratch::new("broadcast-geofence");
+    let origin = bridge::LocalOrigin::new(
+        bridge::Wgs84 {
+            latitude_deg: 42.2995,
+            longitude_deg: -83.6985,
+        },
+        250.0,
+    );
+    // A box around the main route's straight, x 300…600 m.
+    let (x0, x1, y0, y1) = (300.0, 600.0, 100.0, 200.0);
+    let corner = |x: f64, y: f64| {
+        let p = origin.to_wgs84(x, y);
+        format!("[{:.9}, {:.9}]", p.latitude_deg, p.longitude_deg)
+    };
+    let config = scratch.write(
+        "bridge.toml",
+        format!(
+            "[simulator]\nwarmup_s = 120.0\n\n[broadcast]\ngeofence = [[{}, {}, {}, {}]]\n",
+            corner(x0, y0),
+            corner(x1, y0),
+            corner(x1, y1),
+            corner(x0, y1)
+        ),
+    );
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let obu = socket.local_addr().unwrap();
+    let stats_path = scratch.join("stats.json");
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--obu",
+            &format!("udp://{obu}"),
+            "--virtual-clock",
+            "--duration",
+            "10",
+            "--stats-json",
+            stats_path.to_str().unwrap(),
+        ],
+        &log,
+    );
+    let mut positions = Vec::new();
+    let mut buf = [0u8; 4096];
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        match socket.recv(&mut buf) {
+            Ok(n) => {
+                let bsm = j2735::Bsm::decode(&buf[..n]).unwrap();
+                positions.push(origin.to_local(bridge::Wgs84 {
+                    latitude_deg: bsm.latitude_deg.unwrap(),
+                    longitude_deg: bsm.longitude_deg.unwrap(),
+                }));
+            }
+            Err(_) if !positions.is_empty() || Instant::now() > deadline => break,
+            Err(_) => {}
+        }
+    }
+    let text = finish(child, &log);
+    let s = stats(&stats_path);
+    assert!(s["thinned_geofence"].as_u64().unwrap() > 0, "{s:#}\n{text}");
+    assert!(!positions.is_empty(), "the fenced stretch has traffic");
+    for (x, y) in &positions {
+        assert!(
+            (x0 - 0.1..=x1 + 0.1).contains(x) && (y0 - 0.1..=y1 + 0.1).contains(y),
+            "a BSM at ({x:.1}, {y:.1}) outside the fence"
+        );
+    }
+    let sent = s["sent"]["udp"][obu.to_string()].as_u64().unwrap();
+    assert_eq!(sent as usize, positions.len());
+}
