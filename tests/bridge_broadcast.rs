@@ -766,3 +766,120 @@ fn outside_the_geofence_no_virtual_vehicle_is_sent() {
     let sent = s["sent"]["udp"][obu.to_string()].as_u64().unwrap();
     assert_eq!(sent as usize, positions.len());
 }
+
+/// Every BSM arriving on `socket` while `run` runs, by secMark.
+fn bsms_by_step(socket: UdpSocket) -> std::thread::JoinHandle<Vec<j2735::Bsm>> {
+    socket
+        .set_read_timeout(Some(Duration::from_millis(1500)))
+        .unwrap();
+    std::thread::spawn(move || {
+        let mut out = Vec::new();
+        let mut buf = [0u8; 4096];
+        let deadline = Instant::now() + Duration::from_secs(40);
+        while Instant::now() < deadline {
+            match socket.recv(&mut buf) {
+                Ok(n) => out.push(j2735::Bsm::decode(&buf[..n]).unwrap()),
+                Err(_) if !out.is_empty() => break,
+                Err(_) => {}
+            }
+        }
+        out
+    })
+}
+
+#[test]
+fn over_budget_the_vehicles_nearest_the_car_are_the_ones_sent() {
+    let scratch = Scratch::new("broadcast-budget-nearest");
+    let tight = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let open = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let (tight_addr, open_addr) = (tight.local_addr().unwrap(), open.local_addr().unwrap());
+    let listen = free_udp_port();
+    let config = scratch.write(
+        "bridge.toml",
+        format!(
+            "[simulator]\nwarmup_s = 120.0\n\n[broadcast]\nradius_m = 5000.0\n\n\
+             [[obu]]\nto = \"{tight_addr}\"\nmax_bsm_per_s = 20.0\n\n\
+             [[obu]]\nto = \"{open_addr}\"\n"
+        ),
+    );
+    let tight_rx = bsms_by_step(tight);
+    let open_rx = bsms_by_step(open);
+    let log = scratch.join("bridge.log");
+    let child = bridge(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--listen",
+            &format!("udp://127.0.0.1:{listen}"),
+            "--duration",
+            "6",
+        ],
+        &log,
+    );
+    // The car parks on the main route at x = 400 m from the start on.
+    let car = (400.0, 143.36);
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let start = Instant::now();
+    let mut k = 0u8;
+    let mut child = Some(child);
+    while start.elapsed() < Duration::from_secs(40) {
+        tx.send_to(&car_bsm(car.0, car.1, k), ("127.0.0.1", listen))
+            .unwrap();
+        k = (k + 1) % 128;
+        std::thread::sleep(STEP);
+        if let Some(status) = child.as_mut().unwrap().try_wait().unwrap() {
+            assert!(status.success());
+            child = None;
+            break;
+        }
+    }
+    if let Some(mut c) = child {
+        let _ = c.kill();
+        panic!("the bridge did not end");
+    }
+    let (tight, open) = (tight_rx.join().unwrap(), open_rx.join().unwrap());
+    let origin = bridge::LocalOrigin::new(
+        bridge::Wgs84 {
+            latitude_deg: 42.2995,
+            longitude_deg: -83.6985,
+        },
+        250.0,
+    );
+    let distance = |b: &j2735::Bsm| {
+        let (x, y) = origin.to_local(bridge::Wgs84 {
+            latitude_deg: b.latitude_deg.unwrap(),
+            longitude_deg: b.longitude_deg.unwrap(),
+        });
+        (x - car.0).hypot(y - car.1)
+    };
+    let by_step = |bsms: &[j2735::Bsm]| {
+        let mut steps: std::collections::BTreeMap<u16, Vec<(f64, [u8; 4])>> = Default::default();
+        for b in bsms {
+            steps
+                .entry(b.sec_mark_ms.unwrap())
+                .or_default()
+                .push((distance(b), b.temporary_id));
+        }
+        steps
+    };
+    let (tight, open) = (by_step(&tight), by_step(&open));
+    // From the step after the car joined (the log says when) on; the last
+    // second of steps is enough and clear of the join.
+    let mut checked = 0;
+    for (mark, sent) in tight.iter().rev().take(10) {
+        let all = &open[mark];
+        assert!(all.len() > 2, "a busy step: {} vehicles", all.len());
+        assert_eq!(sent.len(), 2, "20 a second at 10 Hz: 2 a step");
+        let mut nearest = all.clone();
+        nearest.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut want: Vec<[u8; 4]> = nearest[..2].iter().map(|(_, id)| *id).collect();
+        let mut got: Vec<[u8; 4]> = sent.iter().map(|(_, id)| *id).collect();
+        want.sort();
+        got.sort();
+        assert_eq!(got, want, "step {mark}: the two nearest the car");
+        checked += 1;
+    }
+    assert_eq!(checked, 10);
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("car joined the simulation"), "{text}");
+}
