@@ -8,7 +8,7 @@ use crate::core_log::CoreLog;
 use crate::error::BridgeError;
 use crate::recorder::Recorder;
 use crate::stats::{BridgeStats, MqttStats};
-use bridge_core::{CoreEvent, StepOutput};
+use bridge_core::{within_budget, BroadcastCommand, ChannelBudget, CoreEvent, StepOutput};
 use recordings::{Record, Transport};
 use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
 use std::sync::{Arc, Mutex};
@@ -17,6 +17,14 @@ use transport::{
     topics, EmbeddedBroker, Framing, Inbound, LatestQueue, LogLimiter, MqttLink, MqttUrl,
     RxCounters, UdpRx, UdpTx,
 };
+
+/// Broadcast control messages taken per step at most; newest win.
+const CONTROL_PER_STEP: usize = 64;
+
+/// The kill switch's MQTT topic under `prefix`.
+pub fn control_topic(prefix: &str) -> String {
+    format!("{prefix}/control/broadcast")
+}
 
 /// Received datagrams waiting for the next step at most; newest win.
 const INBOUND_QUEUE: usize = 1024;
@@ -47,6 +55,10 @@ struct MqttSide {
     /// The bridge's own address in the recording.
     local: SocketAddr,
     max_payload_bytes: usize,
+    /// The kill switch's own subscription (`<prefix>/control/broadcast`):
+    /// a link of its own, so no flood of car BSMs can push a `stop` out of
+    /// the intake cap.
+    control: Option<MqttLink>,
     // Kept alive for the run.
     _embedded: Option<EmbeddedBroker>,
 }
@@ -57,16 +69,10 @@ struct UdpOutput {
     v4: Option<UdpTx>,
     v6: Option<UdpTx>,
     obus: Vec<(SocketAddr, Framing)>,
-}
-
-impl UdpOutput {
-    fn socket_for(&self, to: &SocketAddr) -> Option<&UdpTx> {
-        if to.is_ipv4() {
-            self.v4.as_ref()
-        } else {
-            self.v6.as_ref()
-        }
-    }
+    /// Each OBU's channel budget, in `obus` order.
+    budgets: Vec<ChannelBudget>,
+    /// The simulation time of the last step sent, seconds.
+    last_time_s: Option<f64>,
 }
 
 /// The bridge's transports: what one step reads and writes besides the
@@ -79,6 +85,7 @@ pub struct BridgeIo {
     /// Received datagrams / messages taken in per step at most.
     intake_per_step: usize,
     send_log: LogLimiter,
+    control_log: LogLimiter,
     core_log: CoreLog,
 }
 
@@ -118,6 +125,7 @@ impl BridgeIo {
             mqtt,
             intake_per_step,
             send_log: LogLimiter::default(),
+            control_log: LogLimiter::default(),
             core_log: CoreLog::default(),
         })
     }
@@ -140,10 +148,12 @@ impl BridgeIo {
                 broker,
                 local,
                 max_payload_bytes: usize::MAX,
+                control: None,
                 _embedded: None,
             }),
             intake_per_step: usize::MAX,
             send_log: LogLimiter::default(),
+            control_log: LogLimiter::default(),
             core_log: CoreLog::default(),
         }
     }
@@ -211,6 +221,39 @@ impl BridgeIo {
         inbound
     }
 
+    /// The kill switch's commands received over MQTT since the last call,
+    /// in order; payloads that are neither `stop` nor `resume` are counted
+    /// (`broadcast_control_ignored`), logged at a limited rate and dropped.
+    pub fn take_control(&mut self, stats: &mut BridgeStats) -> Vec<BroadcastCommand> {
+        let Some(control) = self.mqtt.as_mut().and_then(|m| m.control.as_mut()) else {
+            return Vec::new();
+        };
+        let (messages, dropped) = control.take_newest(CONTROL_PER_STEP);
+        // Older commands pushed out by newer ones: the newest decide.
+        stats.broadcast_control_ignored += dropped as u64;
+        let mut commands = Vec::with_capacity(messages.len());
+        for (topic, payload) in messages {
+            match BroadcastCommand::from_payload(&payload) {
+                Some(command) => {
+                    tracing::info!(%topic, ?command, "broadcast control over MQTT");
+                    commands.push(command);
+                }
+                None => {
+                    stats.broadcast_control_ignored += 1;
+                    if let Some(held) = self.control_log.allow(Instant::now()) {
+                        tracing::warn!(
+                            %topic,
+                            payload = %String::from_utf8_lossy(&payload[..payload.len().min(64)]),
+                            held_back = held,
+                            "ignored a broadcast control message: the payload must be `stop` or `resume`"
+                        );
+                    }
+                }
+            }
+        }
+        commands
+    }
+
     /// Logs the step's core events at a limited rate, seen at `now`.
     pub fn log_events(&mut self, events: &[CoreEvent], now: Instant) {
         self.core_log.log(events, now);
@@ -227,14 +270,32 @@ impl BridgeIo {
         stats: &mut BridgeStats,
         mut on_published: impl FnMut(&[u8]),
     ) {
-        let udp = &self.udp_out;
-        for (to, framing) in &udp.obus {
-            let Some(tx) = udp.socket_for(to) else {
+        // The time the budgets earn: the step (skipped ticks included, up
+        // to a second; the first step counts as the usual 0.1 s).
+        let dt_s = self
+            .udp_out
+            .last_time_s
+            .map_or(0.1, |last| (out.time_s - last).clamp(0.0, 1.0));
+        self.udp_out.last_time_s = Some(out.time_s);
+        let udp = &mut self.udp_out;
+        let distances: Vec<f64> = out.frames.iter().map(|f| f.distance_to_car_m).collect();
+        for (k, (to, framing)) in udp.obus.iter().enumerate() {
+            let keep = match udp.budgets.get_mut(k) {
+                Some(budget) => budget.take(dt_s, out.frames.len()),
+                None => out.frames.len(),
+            };
+            stats.thinned_budget += (out.frames.len() - keep) as u64;
+            let chosen = within_budget(&distances, keep);
+            let Some(tx) = (if to.is_ipv4() {
+                udp.v4.as_ref()
+            } else {
+                udp.v6.as_ref()
+            }) else {
                 continue;
             };
             let local = tx.local_addr().unwrap_or(UNSPECIFIED);
             let mut sent = 0u64;
-            for f in &out.frames {
+            for f in chosen.iter().map(|&i| &out.frames[i]) {
                 let datagram = match framing {
                     Framing::Raw => std::borrow::Cow::Borrowed(&f.frame[..]),
                     Framing::Ifm => std::borrow::Cow::Owned(tx.datagram(&f.frame, *framing)),
@@ -316,6 +377,7 @@ impl BridgeIo {
 
 async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError> {
     let mut obus = Vec::new();
+    let mut budgets = Vec::new();
     for obu in &config.obu {
         let to = crate::config::parse_udp_url(&obu.to)?;
         let framing = obu
@@ -323,6 +385,7 @@ async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError
             .parse::<Framing>()
             .map_err(|e| BridgeError::Config(e.to_string()))?;
         obus.push((to, framing));
+        budgets.push(ChannelBudget::new(obu.max_bsm_per_s));
     }
     let ifm = j2735::ifm::IfmSettings {
         message_type: "BSM".into(),
@@ -353,7 +416,13 @@ async fn open_udp_output(config: &BridgeConfig) -> Result<UdpOutput, BridgeError
     for (to, framing) in &obus {
         tracing::info!(%to, %framing, "sending virtual vehicles' BSMs over UDP");
     }
-    Ok(UdpOutput { v4, v6, obus })
+    Ok(UdpOutput {
+        v4,
+        v6,
+        obus,
+        budgets,
+        last_time_s: None,
+    })
 }
 
 async fn open_udp_input(config: &BridgeConfig) -> Result<Option<UdpInput>, BridgeError> {
@@ -408,6 +477,14 @@ async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide,
         (url, None)
     };
     let link = MqttLink::connect(&url, &m.client_id, &[topics::ego_filter(&m.prefix)]).await?;
+    let control_topic = control_topic(&m.prefix);
+    let control = MqttLink::connect(
+        &url,
+        &format!("{}-control", m.client_id),
+        std::slice::from_ref(&control_topic),
+    )
+    .await?;
+    tracing::info!(topic = %control_topic, "MQTT: broadcast control (`stop` / `resume`)");
     let broker = format!("{}:{}", url.host, url.port)
         .parse()
         .unwrap_or(SocketAddr::from((
@@ -421,6 +498,7 @@ async fn open_mqtt(m: &MqttConfig, max_payload_bytes: usize) -> Result<MqttSide,
         broker,
         local: UNSPECIFIED,
         max_payload_bytes,
+        control: Some(control),
         _embedded: embedded,
     })
 }
