@@ -10,17 +10,23 @@
 //! - [`Scratch`]: a directory removed when the test passes and kept (its
 //!   path printed) when it fails.
 //! - [`Mosquitto`]: a real broker on loopback, killed on drop.
-//! - [`wait_or_kill`]: a child process with a deadline.
+//! - [`wait_or_kill`]: a child process with a deadline; [`spawn_logged`],
+//!   [`wait_logged`], [`read_json`]: a CLI run with its log and stats.
+//! - [`drive_nmea`]: the car model's NMEA along the Mcity route.
 
 #![warn(missing_docs)]
 
+mod cli;
 mod mosquitto;
+mod nmea;
 mod ports;
 mod process;
 mod scratch;
 mod tools;
 
+pub use cli::{read_json, read_log, spawn_logged, wait_logged};
 pub use mosquitto::Mosquitto;
+pub use nmea::{drive_nmea, Order, MCITY, T0_MS};
 pub use ports::{free_tcp_port, free_udp_port};
 pub use process::{wait_or_kill, Exited};
 pub use scratch::Scratch;

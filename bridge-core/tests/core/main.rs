@@ -1,0 +1,5 @@
+//! The bridge core's tests: one test binary.
+
+mod core_bsm_content;
+mod core_car_brakes;
+mod geodesy_independent;

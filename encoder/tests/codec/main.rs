@@ -1,0 +1,9 @@
+//! The codec's tests (round trips, vectors, units, envelopes, other messages, extension additions): one test binary; `error_cost.rs` stays alone (it counts the allocations of its whole process).
+
+mod envelope;
+mod extension_additions;
+mod ieee1609_records;
+mod other_messages;
+mod roundtrip;
+mod units;
+mod vectors;

@@ -1,0 +1,5 @@
+//! SUMO's tests (TraCI faults, the corridor, the external car): one test binary.
+
+mod sumo_client_faults;
+mod sumo_corridor;
+mod sumo_external;

@@ -1,0 +1,11 @@
+//! `vrbridge bridge` end to end (UDP, MQTT, the simulators, the car, bad input, floods): one test binary.
+
+mod bridge_bad_input;
+mod bridge_car;
+mod bridge_flood;
+mod bridge_mqtt;
+mod bridge_sims;
+mod bridge_sumo_car;
+mod bridge_udp;
+mod bridge_vehicle;
+mod support;

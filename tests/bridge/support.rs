@@ -1,0 +1,99 @@
+//! Helpers of the bridge tests: running `vrbridge bridge` in a test's
+//! scratch folder, reading its counters, decoding what it sends (the
+//! generic parts are test_support's).
+#![allow(dead_code)]
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+pub use test_support::{free_tcp_port, free_udp_port, Mosquitto, Scratch};
+use test_support::{read_json, read_log, spawn_logged, wait_logged};
+
+/// `vrbridge bridge ARGS`, its log `log_name` in `scratch`.
+pub fn spawn_bridge(scratch: &Scratch, args: &[&str], log_name: &str) -> Child {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_vrbridge"));
+    cmd.arg("bridge").args(args);
+    spawn_logged(&mut cmd, &scratch.join(log_name))
+}
+
+/// Waits for `child` at most `limit`, killing it past that and failing
+/// with its log.
+pub fn wait(
+    scratch: &Scratch,
+    child: Child,
+    limit: Duration,
+    log_name: &str,
+) -> std::process::ExitStatus {
+    wait_logged(child, limit, &scratch.join(log_name))
+}
+
+/// The bridge's log.
+pub fn log_of(scratch: &Scratch, log_name: &str) -> String {
+    read_log(&scratch.join(log_name))
+}
+
+/// The counters the bridge wrote.
+pub fn stats(path: &std::path::Path) -> serde_json::Value {
+    read_json(path)
+}
+
+/// Every datagram arriving on `socket` until none came for `quiet`.
+pub fn collect(socket: &UdpSocket, quiet: Duration, limit: Duration) -> Vec<(Instant, Vec<u8>)> {
+    socket.set_read_timeout(Some(quiet)).unwrap();
+    let deadline = Instant::now() + limit;
+    let mut out = Vec::new();
+    let mut buf = vec![0u8; 65_536];
+    while Instant::now() < deadline {
+        match socket.recv_from(&mut buf) {
+            Ok((n, _)) => out.push((Instant::now(), buf[..n].to_vec())),
+            Err(_) if !out.is_empty() => break,
+            Err(_) => {}
+        }
+    }
+    out
+}
+
+/// A receiver on a free loopback port with a large buffer.
+pub fn receiver() -> (UdpSocket, SocketAddr) {
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = socket.local_addr().unwrap();
+    (socket, addr)
+}
+
+/// The IFM text's fields in order, and its payload.
+pub fn parse_ifm(datagram: &[u8]) -> (Vec<(String, String)>, Vec<u8>) {
+    let text = std::str::from_utf8(datagram).expect("IFM is ASCII");
+    let fields: Vec<(String, String)> = text
+        .lines()
+        .map(|line| {
+            let (k, v) = line.split_once('=').expect("Key=Value");
+            (k.to_string(), v.to_string())
+        })
+        .collect();
+    let payload = fields
+        .iter()
+        .find(|(k, _)| k == "Payload")
+        .map(|(_, v)| hex::decode(v).expect("hex payload"))
+        .expect("a Payload line");
+    (fields, payload)
+}
+
+/// A scenario like the built-in one with a denser main route, so that
+/// short runs have vehicles close behind one another.
+pub fn dense_scenario(scratch: &Scratch, name: &str, main_flow_veh_per_h: f64) -> PathBuf {
+    let text = sim_adapter_scenario().replacen(
+        "flow_veh_per_h = 500.0",
+        &format!("flow_veh_per_h = {main_flow_veh_per_h:.1}"),
+        1,
+    );
+    scratch.write(name, text)
+}
+
+fn sim_adapter_scenario() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/corridor/scenarios/mcity-corridor.toml"
+    ))
+    .expect("the built-in scenario file")
+}

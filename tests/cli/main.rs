@@ -1,0 +1,7 @@
+//! The CLI's codec, logging, decode (mixed messages, ODE logs) and air tests: one test binary.
+
+mod air_cli;
+mod cli_codec;
+mod cli_logging;
+mod decode_mixed;
+mod ode_logs;

@@ -1,0 +1,254 @@
+//! `vrbridge replay` and `vrbridge record` over real loopback sockets.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use test_support::Scratch;
+
+fn sample(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("recordings/samples")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// The bundled frames, in file order.
+fn frames() -> Vec<Vec<u8>> {
+    std::fs::read_to_string(sample("bsm-frames.hex"))
+        .unwrap()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(|l| hex::decode(l).unwrap())
+        .collect()
+}
+
+/// Runs a replay to a fresh receiver; returns the datagrams with their
+/// arrival times, and the replay's stderr.
+fn replay(args: &[&str], expect: usize) -> (Vec<(Instant, Vec<u8>)>, String) {
+    let receiver = UdpSocket::bind("127.0.0.1:0").unwrap();
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let to = format!("udp://{}", receiver.local_addr().unwrap());
+    let mut all = vec!["replay"];
+    all.extend_from_slice(args);
+    all.extend(["--to", &to]);
+    let child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(&all)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut got = Vec::new();
+    let mut buffer = [0u8; 4096];
+    while got.len() < expect {
+        let (len, _) = receiver
+            .recv_from(&mut buffer)
+            .expect("datagram within 5 s");
+        got.push((Instant::now(), buffer[..len].to_vec()));
+    }
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    (got, stderr)
+}
+
+#[test]
+fn replay_sends_identical_frames_in_order_at_the_recorded_pace() {
+    let mut want = frames();
+    want.extend(frames());
+    let (got, stderr) = replay(&[&sample("bench-sample.pcapng")], want.len());
+    let payloads: Vec<Vec<u8>> = got.iter().map(|(_, d)| d.clone()).collect();
+    assert_eq!(payloads, want);
+    assert!(stderr.contains("sent 8 frame(s)"), "{stderr}");
+    assert!(stderr.contains("timing error p50"), "{stderr}");
+    // Recorded span: 0.701234 s.
+    let span = got.last().unwrap().0 - got[0].0;
+    assert!(
+        span > Duration::from_millis(650) && span < Duration::from_millis(900),
+        "span {span:?}"
+    );
+}
+
+#[test]
+fn replay_speed_window_id_and_ifm_framing() {
+    let f = frames();
+    // 10x speed, only the first 0.35 s (4 UDP frames), only id BEA10000.
+    let (got, stderr) = replay(
+        &[
+            &sample("bench-sample.jsonl"),
+            "--speed",
+            "10",
+            "--end",
+            "0.35",
+            "--id",
+            "BEA10000",
+            "--framing",
+            "ifm",
+        ],
+        1,
+    );
+    let text = String::from_utf8(got[0].1.clone()).unwrap();
+    assert!(
+        text.starts_with("Version=0.7\nType=BSM\nPSID=0x20\nPriority=7\n"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with(&format!("Payload={}\n", hex::encode_upper(&f[0]))),
+        "{text}"
+    );
+    assert!(stderr.contains("sent 1 frame(s)"), "{stderr}");
+    assert!(
+        stderr.contains("skipped 7 (4 outside the window, 3 other id"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn replay_of_an_ode_log_sends_the_frames_without_1609_2() {
+    let (got, _) = replay(
+        &[&sample("bsmTx-sample.bin"), "--speed", "20"],
+        frames().len(),
+    );
+    let payloads: Vec<Vec<u8>> = got.into_iter().map(|(_, d)| d).collect();
+    assert_eq!(payloads, frames());
+}
+
+/// Starts `vrbridge record` on a free port; returns the child and the port.
+fn start_recorder(out: &std::path::Path, extra: &[&str]) -> (std::process::Child, u16) {
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let listen = format!("udp://127.0.0.1:{port}");
+    let mut args = vec![
+        "record",
+        "--listen",
+        &listen,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(&args)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.starts_with("recording udp://"), "{line}");
+    // Keep draining stderr so the child never blocks on it.
+    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+    (child, port)
+}
+
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("rec-{name}"))
+}
+
+#[test]
+fn record_then_sigkill_leaves_every_datagram_readable() {
+    let dir = scratch("kill");
+    let out = dir.join("killed.pcapng");
+    let (mut child, port) = start_recorder(&out, &[]);
+    let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for f in frames() {
+        sender.send_to(&f, ("127.0.0.1", port)).unwrap();
+    }
+    // Past the 100 ms flush bound, then SIGKILL: no chance to flush on exit.
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let bytes = std::fs::read(&out).unwrap();
+    let format = recordings::detect(None, &bytes).unwrap();
+    let records: Vec<recordings::Record> = recordings::read(format, &bytes)
+        .map(Result::unwrap)
+        .collect();
+    let payloads: Vec<Vec<u8>> = records.iter().map(|r| r.payload.clone()).collect();
+    assert_eq!(payloads, frames());
+    assert!(records
+        .iter()
+        .all(|r| r.direction == Some(recordings::Direction::Rx)));
+    assert_eq!(records[0].src, sender.local_addr().unwrap());
+}
+
+#[test]
+fn record_for_a_duration_then_replay_round_trips() {
+    let dir = scratch("roundtrip");
+    let out = dir.join("rec.jsonl");
+    let (child, port) = start_recorder(&out, &["--duration", "1"]);
+    let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for f in frames() {
+        sender.send_to(&f, ("127.0.0.1", port)).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let status = child.wait_with_output().unwrap().status;
+    assert!(status.success());
+    let (got, _) = replay(&[out.to_str().unwrap()], frames().len());
+    let payloads: Vec<Vec<u8>> = got.into_iter().map(|(_, d)| d).collect();
+    assert_eq!(payloads, frames());
+}
+
+#[test]
+fn replay_loop_plays_the_recording_again() {
+    let receiver = UdpSocket::bind("127.0.0.1:0").unwrap();
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let to = format!("udp://{}", receiver.local_addr().unwrap());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args([
+            "replay",
+            &sample("bsmTx-sample.bin"),
+            "--loop",
+            "--speed",
+            "20",
+            "--to",
+            &to,
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let f = frames();
+    let mut buffer = [0u8; 4096];
+    let mut got = Vec::new();
+    for _ in 0..f.len() * 2 + 1 {
+        let (len, _) = receiver
+            .recv_from(&mut buffer)
+            .expect("datagram within 5 s");
+        got.push(buffer[..len].to_vec());
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let mut want = f.clone();
+    want.extend(f.clone());
+    want.push(f[0].clone());
+    assert_eq!(got, want);
+}
+
+#[test]
+fn replay_to_a_port_nobody_listens_on_still_sends_every_frame() {
+    // A receiver that is not up yet answers with ICMP port unreachable; that
+    // must not fail (and so drop) the following sends.
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .args(["replay", &sample("bench-sample.pcapng"), "--speed", "20"])
+        .args(["--to", &format!("udp://127.0.0.1:{port}")])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("sent 8 frame(s)") && stderr.contains("0 send error(s)"),
+        "{stderr}"
+    );
+}

@@ -1,0 +1,392 @@
+//! `vrbridge replay --to mqtt://…|embedded`: a recording played into a real
+//! mosquitto and into the embedded broker reaches a subscriber with the
+//! original frames, in order, on the recorded topic (else the project's
+//! `<prefix>/bsm/virtual|ego/<id>`), at the recorded pace; `--direction`
+//! keeps only the bridge's or the car's frames; a bad or unreachable broker
+//! is said at start.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use test_support::{free_tcp_port, Mosquitto, Scratch};
+use transport::{MqttLink, MqttUrl};
+
+/// Frames of the recording, one every `GAP_MS`.
+const FRAMES: usize = 100;
+const GAP_MS: i64 = 20;
+const VIRTUAL_ID: [u8; 4] = [0x56, 0, 0, 1];
+const CAR_ID: [u8; 4] = [0, 0, 0, 0x2a];
+/// The topic every fifth frame was recorded on.
+const RECORDED_TOPIC: &str = "lab/recorded/topic";
+
+fn bsm(id: [u8; 4], n: usize) -> Vec<u8> {
+    j2735::Bsm {
+        temporary_id: id,
+        msg_count: (n % 128) as u8,
+        sec_mark_ms: Some((n * 100) as u16),
+        latitude_deg: Some(42.3),
+        longitude_deg: Some(-83.7),
+        speed_mps: Some(5.0 + n as f64 * 0.1),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+/// One recorded frame: when, what, on which topic it was recorded (if any).
+struct Recorded {
+    offset_ms: i64,
+    frame: Vec<u8>,
+    id: [u8; 4],
+    topic: Option<&'static str>,
+}
+
+/// A JSON-lines recording of MQTT traffic: the bridge's and the car's BSMs
+/// alternating, every fifth with its topic recorded.
+fn recording(scratch: &Scratch, name: &str) -> (PathBuf, Vec<Recorded>) {
+    let start_ms = 1_702_566_000_000i64;
+    let frames: Vec<Recorded> = (0..FRAMES)
+        .map(|n| {
+            let id = if n % 2 == 0 { VIRTUAL_ID } else { CAR_ID };
+            Recorded {
+                offset_ms: n as i64 * GAP_MS,
+                frame: bsm(id, n),
+                id,
+                topic: (n % 5 == 4).then_some(RECORDED_TOPIC),
+            }
+        })
+        .collect();
+    let mut text = String::new();
+    for f in &frames {
+        let topic = f
+            .topic
+            .map(|t| format!(",\"topic\":\"{t}\""))
+            .unwrap_or_default();
+        text.push_str(&format!(
+            "{{\"time_unix_ms\":{},\"direction\":\"tx\",\"transport\":\"mqtt\",\
+             \"peer\":\"127.0.0.1:1883\"{topic},\"hex\":\"{}\"}}\n",
+            start_ms + f.offset_ms,
+            hex::encode(&f.frame)
+        ));
+    }
+    let path = scratch.join(name);
+    std::fs::write(&path, text).unwrap();
+    (path, frames)
+}
+
+fn id_hex(id: [u8; 4]) -> String {
+    id.iter().map(|b| format!("{b:02X}")).collect()
+}
+
+/// The topic a frame must arrive on when nothing forces one.
+fn expected_topic(f: &Recorded) -> String {
+    match f.topic {
+        Some(t) => t.to_string(),
+        None if j2735::is_virtual_id(f.id) => format!("vrbridge/bsm/virtual/{}", id_hex(f.id)),
+        None => format!("vrbridge/bsm/ego/{}", id_hex(f.id)),
+    }
+}
+
+async fn subscribe(port: u16, filter: &str) -> MqttLink {
+    let url = MqttUrl::tcp(SocketAddr::from(([127, 0, 0, 1], port)));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match MqttLink::connect(&url, "replay-test-sub", &[filter.to_string()]).await {
+            Ok(link) => return link,
+            Err(e) if Instant::now() < deadline => {
+                let _ = e;
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+            Err(e) => panic!("no broker on {port}: {e}"),
+        }
+    }
+}
+
+fn spawn_replay(file: &Path, args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("replay")
+        .arg(file)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Messages until `count` arrived or nothing came for 3 s, each with when it came.
+async fn receive(link: &mut MqttLink, count: usize) -> Vec<(Instant, String, Vec<u8>)> {
+    let mut got = Vec::new();
+    while got.len() < count {
+        match tokio::time::timeout(Duration::from_secs(3), link.recv()).await {
+            Ok(Some((topic, payload))) => got.push((Instant::now(), topic, payload)),
+            _ => break,
+        }
+    }
+    got
+}
+
+async fn finished(child: Child) -> Output {
+    tokio::task::spawn_blocking(move || child.wait_with_output().unwrap())
+        .await
+        .unwrap()
+}
+
+/// The timing errors of what arrived against the recorded offsets, µs,
+/// sorted: each arrival measured from the first one.
+fn timing_errors_us(got: &[(Instant, String, Vec<u8>)], sent: &[&Recorded]) -> Vec<i64> {
+    let first = got[0].0;
+    let mut errors: Vec<i64> = got
+        .iter()
+        .zip(sent)
+        .map(|((at, _, _), f)| {
+            let arrived_us = at.duration_since(first).as_micros() as i64;
+            (arrived_us - (f.offset_ms - sent[0].offset_ms) * 1000).abs()
+        })
+        .collect();
+    errors.sort_unstable();
+    errors
+}
+
+fn p99(sorted: &[i64]) -> i64 {
+    sorted[(sorted.len() * 99).div_ceil(100).saturating_sub(1)]
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replay_into_mosquitto_keeps_frames_topics_order_and_pace() {
+    let scratch = Scratch::new("replay_into_mosquitto_keeps_frames_topics_order_and_pace");
+    let port = free_tcp_port();
+    let Some(_broker) = Mosquitto::start(
+        "replay_into_mosquitto_keeps_frames_topics_order_and_pace",
+        port,
+    ) else {
+        return;
+    };
+    let (file, frames) = recording(&scratch, "mqtt-pace.jsonl");
+    let mut sub = subscribe(port, "#").await;
+    let to = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_replay(&file, &["--to", &to]);
+    let got = receive(&mut sub, FRAMES).await;
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains(&format!("sent {FRAMES} frame(s) to {to}")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("broker: {FRAMES} published, 0 dropped")),
+        "{stderr}"
+    );
+    assert_eq!(got.len(), FRAMES, "{stderr}");
+    for ((_, topic, payload), f) in got.iter().zip(&frames) {
+        assert_eq!(payload, &f.frame, "frames arrive whole and in order");
+        assert_eq!(topic, &expected_topic(f));
+    }
+    let summary = stderr.lines().find(|l| l.starts_with("sent ")).unwrap();
+    eprintln!("{summary}");
+    let all: Vec<&Recorded> = frames.iter().collect();
+    let errors = timing_errors_us(&got, &all);
+    let (p50, p99, max) = (
+        errors[errors.len() / 2],
+        p99(&errors),
+        errors[errors.len() - 1],
+    );
+    eprintln!("mosquitto: subscriber timing error p50 {p50} us, p99 {p99} us, max {max} us");
+    // Far from the noise; a stall of the loop or Nagle batching shows as 40 ms and more.
+    assert!(max < 150_000, "timing error {max} us; {stderr}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replay_into_its_embedded_broker_with_direction_and_topic() {
+    let scratch = Scratch::new("replay_into_its_embedded_broker_with_direction_and_topic");
+    let port = free_tcp_port();
+    let (file, frames) = recording(&scratch, "mqtt-embedded.jsonl");
+    let port_text = port.to_string();
+    // The car's frames only, all on one forced topic; the delay lets the
+    // subscriber connect to the broker the replay starts.
+    let child = spawn_replay(
+        &file,
+        &[
+            "--to",
+            "embedded",
+            "--broker-port",
+            &port_text,
+            "--delay",
+            "2",
+            "--direction",
+            "car",
+            "--topic",
+            "lab/forced",
+        ],
+    );
+    let mut sub = subscribe(port, "lab/#").await;
+    let car: Vec<&Recorded> = frames.iter().filter(|f| f.id == CAR_ID).collect();
+    let got = receive(&mut sub, car.len()).await;
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains(&format!("embedded MQTT broker on mqtt://127.0.0.1:{port}")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!(
+            "skipped {0} (0 outside the window, 0 other id, {0} other direction",
+            FRAMES - car.len()
+        )),
+        "{stderr}"
+    );
+    assert_eq!(got.len(), car.len(), "{stderr}");
+    for ((_, topic, payload), f) in got.iter().zip(&car) {
+        assert_eq!(payload, &f.frame);
+        assert_eq!(topic, "lab/forced");
+    }
+    let errors = timing_errors_us(&got, &car);
+    eprintln!(
+        "embedded: subscriber timing error p50 {} us, p99 {} us",
+        errors[errors.len() / 2],
+        p99(&errors)
+    );
+    assert!(errors[errors.len() - 1] < 150_000, "{errors:?}");
+}
+
+#[test]
+fn bad_and_unreachable_brokers_are_said_at_start() {
+    let scratch = Scratch::new("bad_and_unreachable_brokers_are_said_at_start");
+    let (file, _) = recording(&scratch, "mqtt-bad.jsonl");
+    let run = |to: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+            .arg("replay")
+            .arg(&file)
+            .args(["--to", to])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let stderr = run("tcp://127.0.0.1:1883");
+    assert!(
+        stderr.contains("expected udp://HOST:PORT, mqtt://HOST[:PORT]"),
+        "{stderr}"
+    );
+    let stderr = run("mqtt://127.0.0.1:notaport");
+    assert!(stderr.contains("mqtt://127.0.0.1:notaport"), "{stderr}");
+    let port = free_tcp_port();
+    let started = Instant::now();
+    let stderr = run(&format!("mqtt://127.0.0.1:{port}"));
+    assert!(
+        stderr.contains(&format!("connecting to mqtt://127.0.0.1:{port}")),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("sent "), "nothing is played: {stderr}");
+    assert!(started.elapsed() < Duration::from_secs(15), "{stderr}");
+}
+
+/// Sends `signal` (e.g. "-INT") to the child.
+fn signal(child: &Child, signal: &str) {
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_looping_replay_stopped_by_a_signal_prints_its_summary() {
+    let scratch = Scratch::new("a_looping_replay_stopped_by_a_signal_prints_its_summary");
+    let port = free_tcp_port();
+    let Some(_broker) = Mosquitto::start(
+        "a_looping_replay_stopped_by_a_signal_prints_its_summary",
+        port,
+    ) else {
+        return;
+    };
+    let (file, _) = recording(&scratch, "mqtt-loop.jsonl");
+    let mut sub = subscribe(port, "#").await;
+    let to = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_replay(&file, &["--to", &to, "--loop"]);
+    // Well into the second pass.
+    let got = receive(&mut sub, FRAMES + 10).await;
+    assert_eq!(got.len(), FRAMES + 10);
+    signal(&child, "-INT");
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("pass 1 done"), "{stderr}");
+    let summary = stderr
+        .lines()
+        .find(|l| l.starts_with("sent "))
+        .unwrap_or_else(|| panic!("no summary after SIGINT: {stderr}"));
+    assert!(summary.contains(&format!("to {to}")), "{summary}");
+    assert!(summary.contains("published, 0 dropped"), "{summary}");
+}
+
+#[test]
+fn direction_virtual_plays_only_what_the_bridge_sent() {
+    let scratch = Scratch::new("direction_virtual_plays_only_what_the_bridge_sent");
+    let (file, frames) = recording(&scratch, "udp-virtual.jsonl");
+    let receiver = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(2)))
+        .unwrap();
+    let to = format!("udp://{}", receiver.local_addr().unwrap());
+    let out = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
+        .arg("replay")
+        .arg(&file)
+        .args(["--to", &to, "--direction", "virtual", "--speed", "10"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let mut buffer = [0u8; 2048];
+    let mut got = Vec::new();
+    while let Ok(len) = receiver.recv(&mut buffer) {
+        got.push(buffer[..len].to_vec());
+    }
+    let virtual_frames: Vec<&Vec<u8>> = frames
+        .iter()
+        .filter(|f| f.id == VIRTUAL_ID)
+        .map(|f| &f.frame)
+        .collect();
+    assert_eq!(got.iter().collect::<Vec<_>>(), virtual_frames, "{stderr}");
+    assert!(
+        stderr.contains(&format!("{} other direction", FRAMES / 2)),
+        "{stderr}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_broker_lost_mid_replay_is_counted_and_the_summary_still_printed() {
+    let scratch = Scratch::new("a_broker_lost_mid_replay_is_counted_and_the_summary_still_printed");
+    let port = free_tcp_port();
+    let Some(broker) = Mosquitto::start(
+        "a_broker_lost_mid_replay_is_counted_and_the_summary_still_printed",
+        port,
+    ) else {
+        return;
+    };
+    let (file, _) = recording(&scratch, "mqtt-lost.jsonl");
+    let mut sub = subscribe(port, "#").await;
+    let to = format!("mqtt://127.0.0.1:{port}");
+    let child = spawn_replay(&file, &["--to", &to]);
+    let got = receive(&mut sub, 20).await;
+    assert_eq!(got.len(), 20);
+    drop(broker);
+    let out = finished(child).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "a lost broker fails the replay: {stderr}"
+    );
+    let summary = stderr
+        .lines()
+        .find(|l| l.starts_with("sent "))
+        .unwrap_or_else(|| panic!("no summary: {stderr}"));
+    let errors: usize = summary
+        .split("; ")
+        .find_map(|part| part.strip_suffix(" send error(s)"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(errors > 0, "{summary}");
+    assert!(summary.contains("reconnect(s)"), "{summary}");
+}

@@ -1,0 +1,12 @@
+//! `vrbridge vehicle` end to end (GPS sources, CAN outputs, BSM intake, exits): one test binary.
+
+mod support;
+mod vehicle_allow;
+mod vehicle_bsm_age;
+mod vehicle_candump;
+mod vehicle_cli;
+mod vehicle_exits;
+mod vehicle_gps_epoch;
+mod vehicle_gpsd;
+mod vehicle_serial;
+mod vehicle_socketcan;

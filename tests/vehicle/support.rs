@@ -1,0 +1,181 @@
+//! Helpers of the vehicle tests: run `vrbridge vehicle` with the shipped
+//! Mcity config, read the candump log back through our DBC (the car
+//! model's NMEA, scratch folders and JSON are test_support's).
+#![allow(dead_code)]
+
+use j2735::{sec_mark_of, Bsm};
+use std::path::Path;
+use std::process::Command;
+use std::time::{SystemTime, UNIX_EPOCH};
+use vehicle::can::candump::parse_line;
+use vehicle::can::dbc::Database;
+use vehicle::can::VRBRIDGE_DBC;
+
+pub use test_support::{drive_nmea, Order, Scratch, MCITY};
+
+/// A fresh scratch directory for one test (gone when it passes).
+pub fn work_dir(name: &str) -> Scratch {
+    Scratch::new(&format!("vehicle-{name}"))
+}
+
+/// `vrbridge vehicle --config mcity.toml` (unless `args` name another
+/// config), its BSM input on a free loopback port unless `args` name one
+/// (the config's 5398 would clash between tests), then `args`.
+pub fn vehicle(args: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_vrbridge"));
+    cmd.arg("vehicle");
+    if !args.contains(&"--config") {
+        cmd.args(["--config", MCITY]);
+    }
+    if !args.contains(&"--bsm-in") {
+        cmd.args(["--bsm-in", "udp://127.0.0.1:0"]);
+    }
+    cmd.args(args);
+    cmd
+}
+
+/// Unix ms now.
+pub fn unix_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64
+}
+
+/// A plain (untagged) BSM of a vehicle around the car, stamped now.
+pub fn background_bsm(id: [u8; 4]) -> Vec<u8> {
+    bsm_stamped(id, unix_ms())
+}
+
+/// A plain (untagged) BSM stamped with the secMark of `unix_ms`.
+pub fn bsm_stamped(id: [u8; 4], unix_ms: i64) -> Vec<u8> {
+    Bsm {
+        temporary_id: id,
+        sec_mark_ms: Some(sec_mark_of(unix_ms)),
+        ..Bsm::default()
+    }
+    .encode()
+    .unwrap()
+}
+
+/// One frame of the candump log, decoded with our DBC.
+pub struct LoggedFrame {
+    /// Stamp, µs since the Unix epoch.
+    pub unix_us: i64,
+    /// The message's name.
+    pub name: String,
+    /// Signal name → physical value.
+    pub signals: Vec<(String, f64)>,
+}
+
+impl LoggedFrame {
+    /// A signal's value.
+    pub fn get(&self, name: &str) -> f64 {
+        self.signals
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .unwrap_or_else(|| panic!("{} has no {name}", self.name))
+    }
+}
+
+/// Every frame of a candump log.
+pub fn read_candump(path: &Path) -> Vec<LoggedFrame> {
+    let db = Database::parse(VRBRIDGE_DBC).unwrap();
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let (unix_us, _, frame) = parse_line(line).expect("a candump line");
+            let message = db.message_by_id(frame.id).expect("a frame of our DBC");
+            LoggedFrame {
+                unix_us,
+                name: message.name.clone(),
+                signals: message.decode(&frame),
+            }
+        })
+        .collect()
+}
+
+/// Reads a child's stderr on a thread: `wait_for` blocks until a line holds
+/// a text, `all` gives everything once the child has exited.
+pub struct StderrLines {
+    rx: std::sync::mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl StderrLines {
+    /// Starts reading.
+    pub fn of(child: &mut std::process::Child) -> StderrLines {
+        use std::io::BufRead;
+        let stderr = child.stderr.take().expect("stderr piped");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        StderrLines {
+            rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits (up to 20 s) for a line containing `text`.
+    pub fn wait_for(&mut self, text: &str) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while !self.seen.iter().any(|l| l.contains(text)) {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(line) => self.seen.push(line),
+                Err(_) => panic!("no {text:?} on stderr: {:?}", self.seen),
+            }
+        }
+    }
+
+    /// Every line, after the child has exited.
+    pub fn all(mut self) -> String {
+        self.seen.extend(self.rx.iter());
+        self.seen.join("\n")
+    }
+}
+
+/// Checks that the status frames of a candump log show GPS fresh, then
+/// stale for more than `min_stale_cycles`, then fresh again for more than
+/// `min_fresh_after` cycles: the head unit lost its GPS and got it back.
+pub fn assert_gps_lost_and_back(log: &Path, min_stale_cycles: usize, min_fresh_after: usize) {
+    let fresh: Vec<bool> = read_candump(log)
+        .iter()
+        .filter(|f| f.name == "VRB_Status")
+        .map(|f| f.get("GpsFresh") == 1.0)
+        .collect();
+    let first_fresh = fresh.iter().position(|f| *f).expect("GPS was fresh");
+    let stale_at = first_fresh
+        + fresh[first_fresh..]
+            .iter()
+            .position(|f| !*f)
+            .expect("GPS went stale when the source went away");
+    let stale_for = fresh[stale_at..]
+        .iter()
+        .position(|f| *f)
+        .expect("GPS was fresh again after the source came back");
+    assert!(
+        stale_for > min_stale_cycles,
+        "stale for {stale_for} cycles only"
+    );
+    let fresh_after = fresh[stale_at + stale_for..].iter().filter(|f| **f).count();
+    assert!(
+        fresh_after > min_fresh_after,
+        "fixes resumed: {fresh_after} fresh cycles"
+    );
+}
+
+/// The stats file.
+pub fn read_stats(path: &Path) -> serde_json::Value {
+    test_support::read_json(path)
+}
