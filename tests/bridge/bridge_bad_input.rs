@@ -44,7 +44,7 @@ fn bad_input_is_counted_by_reason_and_the_bridge_keeps_going() {
     let stats_path = scratch.join("bad-stats.json");
     let config = scratch.write(
         "bad.toml",
-        &format!(
+        format!(
             "[simulator]\nwarmup_s = 60.0\n\n[clock]\nduration_s = 4.0\n\n\
              [[obu]]\nto = \"{obu_addr}\"\n\n\
              [listen]\naddr = \"127.0.0.1:{listen_port}\"\nallow = [\"127.0.0.1\"]\nmax_datagram_bytes = 400\n"

@@ -88,15 +88,15 @@ fn bridge_run(
         .unwrap_or_default();
     let config = scratch.write(
         &format!("{name}.toml"),
-        &format!(
+        format!(
             "[simulator]\nwarmup_s = 120.0\nscenario = \"{}\"\n\n[clock]\nduration_s = {LIVE_S}\n\n\
              [[obu]]\nto = \"{addr}\"\n\n{listen}",
             scenario.display()
         ),
     );
-    let stats = scratch.join(&format!("{name}-stats.json"));
+    let stats = scratch.join(format!("{name}-stats.json"));
     let child = spawn_bridge(
-        &scratch,
+        scratch,
         &[
             "--config",
             config.to_str().unwrap(),

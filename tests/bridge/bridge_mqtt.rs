@@ -76,7 +76,7 @@ async fn embedded_broker_both_directions() {
     let stats_path = scratch.join("mqtt-embedded-stats.json");
     let config = scratch.write(
         "mqtt-embedded.toml",
-        &format!(
+        format!(
             "[simulator]\nwarmup_s = 60.0\n\n[clock]\nduration_s = 4.0\n\n\
              [mqtt]\nbroker = \"embedded\"\nembedded_listen = \"127.0.0.1:{port}\"\nprefix = \"emb\"\n"
         ),
@@ -256,7 +256,7 @@ fn embedded_broker_port_taken_is_said_at_once() {
     let stats_path = scratch.join("mqtt-port-taken-stats.json");
     let config = scratch.write(
         "mqtt-port-taken.toml",
-        &format!("[mqtt]\nbroker = \"embedded\"\nembedded_listen = \"127.0.0.1:{port}\"\n"),
+        format!("[mqtt]\nbroker = \"embedded\"\nembedded_listen = \"127.0.0.1:{port}\"\n"),
     );
     let started = Instant::now();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_vrbridge"))

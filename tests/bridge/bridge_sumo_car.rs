@@ -154,7 +154,7 @@ fn car_off_its_lane_stands_in_sumo_and_sumo_traffic_stops_behind_it() {
     let listen = free_udp_port();
     let config = scratch.write(
         "sumo-car.toml",
-        &format!("[simulator]\nwarmup_s = {WARMUP_S}\n"),
+        format!("[simulator]\nwarmup_s = {WARMUP_S}\n"),
     );
     let stats_path = scratch.join("sumo-car-stats.json");
     let child = spawn_bridge(

@@ -18,7 +18,7 @@ fn udp_raw_and_ifm_at_vehicles_times_10_hz() {
     let record_path = scratch.join("udp-record.pcapng");
     let config = scratch.write(
         "udp.toml",
-        &format!(
+        format!(
             "[simulator]\nwarmup_s = 120.0\n\n[clock]\nduration_s = {LIVE_S}\n\n\
              [[obu]]\nto = \"{raw_addr}\"\nframing = \"raw\"\n\n\
              [[obu]]\nto = \"{ifm_addr}\"\nframing = \"ifm\"\n"
