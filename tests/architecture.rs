@@ -13,7 +13,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("controller", &[]),
     ("geodesy", &[]),
     ("air", &[]),
-    ("test_support", &[]),
+    ("test_support", &["car"]),
     ("sim_adapter", &[]),
     ("corridor", &["sim_adapter", "controller", "geodesy"]),
     // SUMO's own TCP (std::net) is its I/O; no async runtime.
