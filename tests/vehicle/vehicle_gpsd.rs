@@ -38,6 +38,12 @@ fn start_gpsfake(path: &str, log: &Path, port: u16) -> Child {
         .args(["40", "gpsfake", "-q", "-c", "0.03", "-P", &port.to_string()])
         .arg(log)
         .env("PATH", path)
+        // gpsd's control socket (`gpsfake-PID.sock`, left behind when it
+        // is stopped) goes into the test's scratch folder, not /tmp.
+        .env(
+            "TMPDIR",
+            log.parent().expect("the log is in a scratch folder"),
+        )
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
