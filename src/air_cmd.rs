@@ -14,7 +14,7 @@ use transport::AirRelay;
 
 /// Arguments of `vrbridge air`.
 #[derive(clap::Args)]
-pub struct AirArgs {
+pub(crate) struct AirArgs {
     /// Take datagrams on udp://ADDR:PORT.
     #[arg(long)]
     listen: String,
@@ -95,7 +95,7 @@ fn udp_addr(flag: &str, text: &str) -> anyhow::Result<SocketAddr> {
 }
 
 /// Runs the subcommand.
-pub fn run(args: AirArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: AirArgs) -> anyhow::Result<ExitCode> {
     let profile = args.profile()?;
     let listen = udp_addr("listen", &args.listen)?;
     let to = udp_addr("to", &args.to)?;

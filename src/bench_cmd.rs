@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 /// Arguments of `vrbridge bench`.
 #[derive(clap::Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Bench config (TOML); the shipped `bench.toml` (built in) when omitted.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -46,7 +46,7 @@ enum TransportArg {
 }
 
 /// Runs the subcommand.
-pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     bench::run(bench::BenchOptions {
         config: args.config,
         duration_s: args.duration,

@@ -9,7 +9,7 @@ use transport::Framing;
 
 /// Arguments of `vrbridge bridge`. Flags override the config file.
 #[derive(clap::Args)]
-pub struct BridgeArgs {
+pub(crate) struct BridgeArgs {
     /// The bridge config (TOML; see bridge/examples/). Without one the
     /// bridge runs the built-in corridor with no transport unless flags add one.
     #[arg(long)]
@@ -63,7 +63,7 @@ pub struct BridgeArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: BridgeArgs) -> anyhow::Result<ExitCode> {
     let mut config = match &args.config {
         Some(path) => BridgeConfig::load(path)?,
         None => BridgeConfig::default(),

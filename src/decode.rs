@@ -17,7 +17,7 @@ use std::process::ExitCode;
 
 /// When `--units` and `--csv` show the VR tag carried in elevation and size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum VrTagMode {
+pub(crate) enum VrTagMode {
     /// Only for virtual vehicles (TemporaryID starting with the bridge's
     /// virtual prefix); a real car's elevation and size are not a tag.
     Auto,
@@ -29,7 +29,7 @@ pub enum VrTagMode {
 
 /// Arguments of `vrbridge decode`.
 #[derive(clap::Args)]
-pub struct DecodeArgs {
+pub(crate) struct DecodeArgs {
     /// The J2735 form: field names and raw integers, one object per frame (default).
     #[arg(long, conflicts_with_all = ["units", "csv"])]
     json: bool,
@@ -474,7 +474,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 const WRITE_BUFFER: usize = 256 * 1024;
 
 /// Runs the subcommand.
-pub fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
     let form = if args.csv {
         Form::Csv
     } else if args.units {

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 /// Arguments of `vrbridge encode`.
 #[derive(clap::Args)]
-pub struct EncodeArgs {
+pub(crate) struct EncodeArgs {
     /// A file of JSON objects, one per line, or - for stdin (default).
     input: Option<String>,
 }
@@ -25,7 +25,7 @@ fn encode_line(line: &str) -> Result<String, String> {
 }
 
 /// Runs the subcommand.
-pub fn run(args: EncodeArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: EncodeArgs) -> anyhow::Result<ExitCode> {
     let lines = match input::read(args.input.as_deref())? {
         Input::Lines(lines) => lines,
         Input::Binary(_) => anyhow::bail!("encode reads JSON text, not binary data"),

@@ -9,10 +9,10 @@ use std::io::{BufRead, BufReader, Cursor, Read};
 use std::path::Path;
 
 /// A buffered input of any origin.
-pub type Reader = Box<dyn BufRead>;
+pub(crate) type Reader = Box<dyn BufRead>;
 
 /// What the user handed in.
-pub enum Input {
+pub(crate) enum Input {
     /// Text: one record per line, numbered from 1.
     Lines(Lines),
     /// Binary data (its first bytes): `encode` refuses it.
@@ -24,7 +24,7 @@ const MAX_LINE: usize = 1 << 20;
 
 /// The non-blank, non-`#` lines of a text, trimmed, with their numbers
 /// from 1, read one at a time.
-pub struct Lines {
+pub(crate) struct Lines {
     input: Reader,
     number: usize,
     done: bool,
@@ -132,7 +132,7 @@ fn text_lines(text: &str) -> Lines {
 
 /// Reads INPUT. With no argument or `-`, stdin; an existing path, that file;
 /// anything else is taken as the record itself.
-pub fn read(arg: Option<&str>) -> anyhow::Result<Input> {
+pub(crate) fn read(arg: Option<&str>) -> anyhow::Result<Input> {
     let Some((name, input)) = open(arg)? else {
         return Ok(Input::Lines(text_lines(arg.unwrap_or(""))));
     };
@@ -146,7 +146,7 @@ pub fn read(arg: Option<&str>) -> anyhow::Result<Input> {
 
 /// What `decode` was handed: a recording (capture, JSON lines, ODE log,
 /// raw binary frames), told by its content, or hex lines as [`read`] gives.
-pub enum Source {
+pub(crate) enum Source {
     /// A recording in a format the `recordings` crate reads.
     Recording {
         /// Its format.
@@ -168,7 +168,7 @@ fn has_timed_line(prefix: &[u8]) -> bool {
 /// (from a file or stdin): pcap/pcapng by magic, JSON lines and ODE JSON by
 /// their keys, ODE logs by their record layout, timed hex lines, and
 /// binary that is none of these as raw frames.
-pub fn read_source(arg: Option<&str>) -> anyhow::Result<Source> {
+pub(crate) fn read_source(arg: Option<&str>) -> anyhow::Result<Source> {
     let Some((name, input)) = open(arg)? else {
         return Ok(Source::Plain(Input::Lines(text_lines(arg.unwrap_or("")))));
     };
@@ -176,7 +176,7 @@ pub fn read_source(arg: Option<&str>) -> anyhow::Result<Source> {
 }
 
 /// What an opened input (the file `name`, or stdin) holds, as [`read_source`].
-pub fn source_of(name: Option<&str>, input: Box<dyn Read>) -> anyhow::Result<Source> {
+pub(crate) fn source_of(name: Option<&str>, input: Box<dyn Read>) -> anyhow::Result<Source> {
     let (prefix, reader) = prefix_of(input, name.unwrap_or("stdin"))?;
     Ok(match recordings::detect(name, &prefix) {
         Some(format) if format.is_recording() => Source::Recording {

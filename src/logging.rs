@@ -6,7 +6,7 @@ use tracing::level_filters::LevelFilter;
 
 /// Installs the subscriber at `level` (`error`, `warn`, `info`, `debug` or
 /// `trace`). A second call keeps the first subscriber.
-pub fn init(level: &str) -> anyhow::Result<()> {
+pub(crate) fn init(level: &str) -> anyhow::Result<()> {
     use tracing_subscriber::prelude::*;
     let level: tracing::Level = level
         .parse()

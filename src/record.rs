@@ -22,7 +22,7 @@ const IDLE_WAKE_US: i64 = 50_000;
 
 /// Arguments of `vrbridge record`.
 #[derive(clap::Args)]
-pub struct RecordArgs {
+pub(crate) struct RecordArgs {
     /// Where to listen: udp://ADDR:PORT; several comma-separated, or the
     /// flag given again.
     #[arg(long, value_delimiter = ',')]
@@ -102,7 +102,7 @@ struct Source {
 }
 
 /// Runs the subcommand.
-pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     if args.listen.is_empty() && args.mqtt.is_none() {
         bail!("nothing to record: give --listen udp://ADDR:PORT and/or --mqtt URL");
     }

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 /// Arguments of `vrbridge rehearse`.
 #[derive(clap::Args)]
-pub struct RehearseArgs {
+pub(crate) struct RehearseArgs {
     /// The air links' channel: clean, lossy or harsh.
     #[arg(long, default_value = "clean")]
     profile: ProfileName,
@@ -40,7 +40,7 @@ enum ObuForwardArg {
 }
 
 /// Runs the subcommand.
-pub fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
     // The rehearsal's processes are this binary's own subcommands.
     let exe = std::env::current_exe().context("finding the vrbridge binary")?;
     let passed = bench::rehearse::run(RehearseOptions {

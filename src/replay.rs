@@ -37,7 +37,7 @@ impl From<Framing> for transport::Framing {
 
 /// Whose frames to play, told by the BSM's TemporaryID.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Direction {
+pub(crate) enum Direction {
     /// What the bridge sent: BSMs of virtual vehicles (reserved TemporaryIDs).
     Virtual,
     /// What the car sent: BSMs outside the reserved range.
@@ -48,7 +48,7 @@ pub enum Direction {
 
 /// Arguments of `vrbridge replay`.
 #[derive(clap::Args)]
-pub struct ReplayArgs {
+pub(crate) struct ReplayArgs {
     /// The recording: pcap, pcapng, JSON lines, ODE JSON, hex lines, ODE
     /// bsmTx/rxMsg log, raw binary frames (told by content, not name).
     file: String,
@@ -267,7 +267,7 @@ fn parse_id(text: &str) -> anyhow::Result<[u8; 4]> {
 }
 
 /// The address of `udp://HOST:PORT`.
-pub fn parse_udp_url(url: &str) -> anyhow::Result<SocketAddr> {
+pub(crate) fn parse_udp_url(url: &str) -> anyhow::Result<SocketAddr> {
     let Some(host_port) = url.strip_prefix("udp://") else {
         bail!("{url:?}: expected udp://HOST:PORT");
     };
@@ -281,7 +281,7 @@ pub fn parse_udp_url(url: &str) -> anyhow::Result<SocketAddr> {
 /// The broker `text` names (`embedded`, `mqtt://…`, `mqtts://…`): for
 /// `embedded` a broker of this process is started on 127.0.0.1:`broker_port`
 /// (0: a free port) and said on stderr; it lives as long as the value returned.
-pub fn mqtt_broker(
+pub(crate) fn mqtt_broker(
     text: &str,
     broker_port: u16,
 ) -> anyhow::Result<(MqttUrl, Option<EmbeddedBroker>)> {
@@ -464,7 +464,7 @@ impl Sink {
 
 /// A flag raised by SIGINT or SIGTERM, so a command that is stopped still
 /// ends its output and prints its summary; watched by a thread of its own.
-pub fn stop_flag() -> Arc<AtomicBool> {
+pub(crate) fn stop_flag() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let raised = stop.clone();
     let runtime = tokio::runtime::Builder::new_current_thread()
@@ -500,7 +500,7 @@ pub fn stop_flag() -> Arc<AtomicBool> {
 const DRAIN_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Runs the subcommand.
-pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
         bail!("--speed must be a positive number, got {}", args.speed);
     }

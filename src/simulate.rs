@@ -11,7 +11,7 @@ use std::process::ExitCode;
 
 /// Traffic to simulate.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum ModeArg {
+pub(crate) enum ModeArg {
     /// Every vehicle human-driven (Wiedemann 99 or IDM, yielding by gap acceptance).
     Baseline,
     /// CAVs under the VD controller inside control zones (share: --penetration).
@@ -20,7 +20,7 @@ pub enum ModeArg {
 
 /// Arguments of `vrbridge simulate`.
 #[derive(clap::Args)]
-pub struct SimulateArgs {
+pub(crate) struct SimulateArgs {
     /// Scenario file (TOML); the built-in Mcity corridor when omitted.
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
@@ -45,7 +45,7 @@ pub struct SimulateArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     let scenario = bench::load_scenario(args.scenario.as_deref())?;
     let mode = match args.mode {
         ModeArg::Baseline => Mode::Baseline,

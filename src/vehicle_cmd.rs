@@ -14,7 +14,7 @@ use vehicle::shell::{run_until, Framing, RunOptions, RunStats};
 
 /// Arguments of `vrbridge vehicle`.
 #[derive(clap::Args)]
-pub struct VehicleArgs {
+pub(crate) struct VehicleArgs {
     /// Config TOML: the route with its zones and the tuning
     /// (see vehicle/examples/mcity.toml).
     #[arg(long)]
@@ -126,7 +126,7 @@ fn write_stats(path: &Path, stats: &RunStats) -> anyhow::Result<()> {
 }
 
 /// Runs the subcommand.
-pub fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: VehicleArgs) -> anyhow::Result<ExitCode> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()

@@ -22,7 +22,7 @@ use transport::{
 const CONTROL_PER_STEP: usize = 64;
 
 /// The kill switch's MQTT topic under `prefix`.
-pub fn control_topic(prefix: &str) -> String {
+pub(crate) fn control_topic(prefix: &str) -> String {
     format!("{prefix}/control/broadcast")
 }
 

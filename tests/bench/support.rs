@@ -9,13 +9,13 @@ use test_support::Scratch;
 /// Simulated seconds of each run in the tests: the whole 1500 m route
 /// (the car needs about 125 s under the VD controller and 160 s as a human),
 /// so the car crosses all three zones in both runs.
-pub const TEST_DURATION_S: &str = "200";
+pub(crate) const TEST_DURATION_S: &str = "200";
 
 /// The tests' bench config: the shipped one, with a hop timeout of 2 s
 /// instead of 200 ms. Debug builds share the machine with the other tests,
 /// and a hop that once took longer than its timeout would count as a drop;
 /// on loopback a frame 2 s late is lost, not slow.
-pub fn test_config(out: &Path) -> PathBuf {
+pub(crate) fn test_config(out: &Path) -> PathBuf {
     std::fs::create_dir_all(out).unwrap();
     let shipped =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/bench.toml")).unwrap();
@@ -27,12 +27,12 @@ pub fn test_config(out: &Path) -> PathBuf {
 }
 
 /// A fresh output directory for `name` (gone when the test passes).
-pub fn out_dir(name: &str) -> Scratch {
+pub(crate) fn out_dir(name: &str) -> Scratch {
     Scratch::new(&format!("bench-{name}"))
 }
 
 /// Runs `vrbridge bench` with `extra` arguments into `out`; returns its stdout.
-pub fn run_bench(out: &Path, extra: &[&str]) -> String {
+pub(crate) fn run_bench(out: &Path, extra: &[&str]) -> String {
     let config = test_config(out);
     let output = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
         .arg("bench")
@@ -53,12 +53,12 @@ pub fn run_bench(out: &Path, extra: &[&str]) -> String {
 }
 
 /// The run's `summary.json`.
-pub fn summary(out: &Path) -> serde_json::Value {
+pub(crate) fn summary(out: &Path) -> serde_json::Value {
     test_support::read_json(&out.join("summary.json"))
 }
 
 /// Frames in the run's `recording.pcapng`, read back with the recordings crate.
-pub fn recorded_frames(out: &Path) -> u64 {
+pub(crate) fn recorded_frames(out: &Path) -> u64 {
     let bytes = std::fs::read(out.join("recording.pcapng")).expect("recording.pcapng");
     let format = recordings::detect(Some("recording.pcapng"), &bytes).expect("a known format");
     let mut n = 0;
@@ -74,7 +74,7 @@ pub fn recorded_frames(out: &Path) -> u64 {
 
 /// The car's own BSMs in the recording, in order: (secMark ms unwrapped
 /// over minute boundaries, speed m/s).
-pub fn car_bsms(out: &Path, temporary_id: [u8; 4]) -> Vec<(f64, f64)> {
+pub(crate) fn car_bsms(out: &Path, temporary_id: [u8; 4]) -> Vec<(f64, f64)> {
     let bytes = std::fs::read(out.join("recording.pcapng")).expect("recording.pcapng");
     let format = recordings::detect(Some("recording.pcapng"), &bytes).expect("a known format");
     let mut bsms: Vec<(f64, f64)> = Vec::new();
@@ -106,7 +106,7 @@ pub fn car_bsms(out: &Path, temporary_id: [u8; 4]) -> Vec<(f64, f64)> {
 /// When a car starting at distance 0 with `start_speed_mps` one step before
 /// its first BSM crosses each distance of `marks_m`, from its BSMs' speeds
 /// (trapezoids between consecutive BSMs), seconds since its first BSM.
-pub fn crossing_times_s(
+pub(crate) fn crossing_times_s(
     bsms: &[(f64, f64)],
     start_speed_mps: f64,
     step_s: f64,
@@ -133,7 +133,7 @@ pub fn crossing_times_s(
 }
 
 /// `v[path...]` as f64, panicking with the path when absent.
-pub fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
+pub(crate) fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
     let mut cur = v;
     for p in path {
         cur = &cur[p];
@@ -143,7 +143,7 @@ pub fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
 }
 
 /// Checks what every bench run must show.
-pub fn check_run(out: &Path, stdout: &str) {
+pub(crate) fn check_run(out: &Path, stdout: &str) {
     for f in [
         "summary.json",
         "report.html",

@@ -7,11 +7,11 @@ use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
-pub use test_support::{free_tcp_port, free_udp_port, Mosquitto, Scratch};
+pub(crate) use test_support::{free_tcp_port, free_udp_port, Mosquitto, Scratch};
 use test_support::{read_json, read_log, spawn_logged, wait_logged};
 
 /// `vrbridge bridge ARGS`, its log `log_name` in `scratch`.
-pub fn spawn_bridge(scratch: &Scratch, args: &[&str], log_name: &str) -> Child {
+pub(crate) fn spawn_bridge(scratch: &Scratch, args: &[&str], log_name: &str) -> Child {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_vrbridge"));
     cmd.arg("bridge").args(args);
     spawn_logged(&mut cmd, &scratch.join(log_name))
@@ -19,7 +19,7 @@ pub fn spawn_bridge(scratch: &Scratch, args: &[&str], log_name: &str) -> Child {
 
 /// Waits for `child` at most `limit`, killing it past that and failing
 /// with its log.
-pub fn wait(
+pub(crate) fn wait(
     scratch: &Scratch,
     child: Child,
     limit: Duration,
@@ -29,17 +29,21 @@ pub fn wait(
 }
 
 /// The bridge's log.
-pub fn log_of(scratch: &Scratch, log_name: &str) -> String {
+pub(crate) fn log_of(scratch: &Scratch, log_name: &str) -> String {
     read_log(&scratch.join(log_name))
 }
 
 /// The counters the bridge wrote.
-pub fn stats(path: &std::path::Path) -> serde_json::Value {
+pub(crate) fn stats(path: &std::path::Path) -> serde_json::Value {
     read_json(path)
 }
 
 /// Every datagram arriving on `socket` until none came for `quiet`.
-pub fn collect(socket: &UdpSocket, quiet: Duration, limit: Duration) -> Vec<(Instant, Vec<u8>)> {
+pub(crate) fn collect(
+    socket: &UdpSocket,
+    quiet: Duration,
+    limit: Duration,
+) -> Vec<(Instant, Vec<u8>)> {
     socket.set_read_timeout(Some(quiet)).unwrap();
     let deadline = Instant::now() + limit;
     let mut out = Vec::new();
@@ -55,14 +59,14 @@ pub fn collect(socket: &UdpSocket, quiet: Duration, limit: Duration) -> Vec<(Ins
 }
 
 /// A receiver on a free loopback port with a large buffer.
-pub fn receiver() -> (UdpSocket, SocketAddr) {
+pub(crate) fn receiver() -> (UdpSocket, SocketAddr) {
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = socket.local_addr().unwrap();
     (socket, addr)
 }
 
 /// The IFM text's fields in order, and its payload.
-pub fn parse_ifm(datagram: &[u8]) -> (Vec<(String, String)>, Vec<u8>) {
+pub(crate) fn parse_ifm(datagram: &[u8]) -> (Vec<(String, String)>, Vec<u8>) {
     let text = std::str::from_utf8(datagram).expect("IFM is ASCII");
     let fields: Vec<(String, String)> = text
         .lines()
@@ -81,7 +85,7 @@ pub fn parse_ifm(datagram: &[u8]) -> (Vec<(String, String)>, Vec<u8>) {
 
 /// A scenario like the built-in one with a denser main route, so that
 /// short runs have vehicles close behind one another.
-pub fn dense_scenario(scratch: &Scratch, name: &str, main_flow_veh_per_h: f64) -> PathBuf {
+pub(crate) fn dense_scenario(scratch: &Scratch, name: &str, main_flow_veh_per_h: f64) -> PathBuf {
     let text = sim_adapter_scenario().replacen(
         "flow_veh_per_h = 500.0",
         &format!("flow_veh_per_h = {main_flow_veh_per_h:.1}"),

@@ -11,17 +11,17 @@ use vehicle::can::candump::parse_line;
 use vehicle::can::dbc::Database;
 use vehicle::can::VRBRIDGE_DBC;
 
-pub use test_support::{drive_nmea, Order, Scratch, MCITY};
+pub(crate) use test_support::{drive_nmea, Order, Scratch, MCITY};
 
 /// A fresh scratch directory for one test (gone when it passes).
-pub fn work_dir(name: &str) -> Scratch {
+pub(crate) fn work_dir(name: &str) -> Scratch {
     Scratch::new(&format!("vehicle-{name}"))
 }
 
 /// `vrbridge vehicle --config mcity.toml` (unless `args` name another
 /// config), its BSM input on a free loopback port unless `args` name one
 /// (the config's 5398 would clash between tests), then `args`.
-pub fn vehicle(args: &[&str]) -> Command {
+pub(crate) fn vehicle(args: &[&str]) -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_vrbridge"));
     cmd.arg("vehicle");
     if !args.contains(&"--config") {
@@ -35,7 +35,7 @@ pub fn vehicle(args: &[&str]) -> Command {
 }
 
 /// Unix ms now.
-pub fn unix_ms() -> i64 {
+pub(crate) fn unix_ms() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .unwrap()
@@ -43,12 +43,12 @@ pub fn unix_ms() -> i64 {
 }
 
 /// A plain (untagged) BSM of a vehicle around the car, stamped now.
-pub fn background_bsm(id: [u8; 4]) -> Vec<u8> {
+pub(crate) fn background_bsm(id: [u8; 4]) -> Vec<u8> {
     bsm_stamped(id, unix_ms())
 }
 
 /// A plain (untagged) BSM stamped with the secMark of `unix_ms`.
-pub fn bsm_stamped(id: [u8; 4], unix_ms: i64) -> Vec<u8> {
+pub(crate) fn bsm_stamped(id: [u8; 4], unix_ms: i64) -> Vec<u8> {
     Bsm {
         temporary_id: id,
         sec_mark_ms: Some(sec_mark_of(unix_ms)),
@@ -59,7 +59,7 @@ pub fn bsm_stamped(id: [u8; 4], unix_ms: i64) -> Vec<u8> {
 }
 
 /// One frame of the candump log, decoded with our DBC.
-pub struct LoggedFrame {
+pub(crate) struct LoggedFrame {
     /// Stamp, µs since the Unix epoch.
     pub unix_us: i64,
     /// The message's name.
@@ -70,7 +70,7 @@ pub struct LoggedFrame {
 
 impl LoggedFrame {
     /// A signal's value.
-    pub fn get(&self, name: &str) -> f64 {
+    pub(crate) fn get(&self, name: &str) -> f64 {
         self.signals
             .iter()
             .find(|(n, _)| n == name)
@@ -80,7 +80,7 @@ impl LoggedFrame {
 }
 
 /// Every frame of a candump log.
-pub fn read_candump(path: &Path) -> Vec<LoggedFrame> {
+pub(crate) fn read_candump(path: &Path) -> Vec<LoggedFrame> {
     let db = Database::parse(VRBRIDGE_DBC).unwrap();
     std::fs::read_to_string(path)
         .unwrap()
@@ -99,14 +99,14 @@ pub fn read_candump(path: &Path) -> Vec<LoggedFrame> {
 
 /// Reads a child's stderr on a thread: `wait_for` blocks until a line holds
 /// a text, `all` gives everything once the child has exited.
-pub struct StderrLines {
+pub(crate) struct StderrLines {
     rx: std::sync::mpsc::Receiver<String>,
     seen: Vec<String>,
 }
 
 impl StderrLines {
     /// Starts reading.
-    pub fn of(child: &mut std::process::Child) -> StderrLines {
+    pub(crate) fn of(child: &mut std::process::Child) -> StderrLines {
         use std::io::BufRead;
         let stderr = child.stderr.take().expect("stderr piped");
         let (tx, rx) = std::sync::mpsc::channel();
@@ -127,7 +127,7 @@ impl StderrLines {
     }
 
     /// Waits (up to 20 s) for a line containing `text`.
-    pub fn wait_for(&mut self, text: &str) {
+    pub(crate) fn wait_for(&mut self, text: &str) {
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
         while !self.seen.iter().any(|l| l.contains(text)) {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
@@ -139,7 +139,7 @@ impl StderrLines {
     }
 
     /// Every line, after the child has exited.
-    pub fn all(mut self) -> String {
+    pub(crate) fn all(mut self) -> String {
         self.seen.extend(self.rx.iter());
         self.seen.join("\n")
     }
@@ -148,7 +148,11 @@ impl StderrLines {
 /// Checks that the status frames of a candump log show GPS fresh, then
 /// stale for more than `min_stale_cycles`, then fresh again for more than
 /// `min_fresh_after` cycles: the head unit lost its GPS and got it back.
-pub fn assert_gps_lost_and_back(log: &Path, min_stale_cycles: usize, min_fresh_after: usize) {
+pub(crate) fn assert_gps_lost_and_back(
+    log: &Path,
+    min_stale_cycles: usize,
+    min_fresh_after: usize,
+) {
     let fresh: Vec<bool> = read_candump(log)
         .iter()
         .filter(|f| f.name == "VRB_Status")
@@ -176,6 +180,6 @@ pub fn assert_gps_lost_and_back(log: &Path, min_stale_cycles: usize, min_fresh_a
 }
 
 /// The stats file.
-pub fn read_stats(path: &Path) -> serde_json::Value {
+pub(crate) fn read_stats(path: &Path) -> serde_json::Value {
     test_support::read_json(path)
 }

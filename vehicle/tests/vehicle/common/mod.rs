@@ -15,14 +15,14 @@ use vehicle::safety::SafeCommand;
 use vehicle::{CarComputer, CarSetup, CarTime};
 
 /// 2023-12-14 15:00:00 UTC, the start of every run.
-pub const T0_MS: i64 = 1_702_566_000_000;
-pub const CYCLE_MS: i64 = 20;
-pub const GPS_PERIOD_MS: i64 = 100;
-pub const BSM_PERIOD_MS: i64 = 100;
+pub(crate) const T0_MS: i64 = 1_702_566_000_000;
+pub(crate) const CYCLE_MS: i64 = 20;
+pub(crate) const GPS_PERIOD_MS: i64 = 100;
+pub(crate) const BSM_PERIOD_MS: i64 = 100;
 
 /// A virtual vehicle moving at constant speed through one zone.
 #[derive(Debug, Clone, Copy)]
-pub struct VirtualLeader {
+pub(crate) struct VirtualLeader {
     pub id: u8,
     pub zone: u16,
     pub control_zone_length_m: f64,
@@ -34,7 +34,7 @@ pub struct VirtualLeader {
 
 impl VirtualLeader {
     /// Its BSM at `now_ms`, or none once it has left the merging zone.
-    pub fn bsm(&self, now_ms: i64) -> Option<Bsm> {
+    pub(crate) fn bsm(&self, now_ms: i64) -> Option<Bsm> {
         let now_s = now_ms as f64 / 1000.0;
         let to_mz_m = (self.merge_time_s - now_s) * self.speed_mps;
         let past_mz_m = -to_mz_m;
@@ -61,7 +61,7 @@ impl VirtualLeader {
 }
 
 /// A virtual vehicle in no control zone: it keeps the BSM link alive.
-pub fn background_bsm(now_ms: i64) -> Bsm {
+pub(crate) fn background_bsm(now_ms: i64) -> Bsm {
     Bsm {
         temporary_id: [0xBA, 0xC0, 0, 1],
         sec_mark_ms: Some(sec_mark_of(now_ms)),
@@ -72,7 +72,7 @@ pub fn background_bsm(now_ms: i64) -> Bsm {
 
 /// One cycle's record.
 #[derive(Debug, Clone, Copy)]
-pub struct Sample {
+pub(crate) struct Sample {
     pub now_ms: i64,
     pub rec: Recommendation,
     pub cmd: SafeCommand,
@@ -81,7 +81,7 @@ pub struct Sample {
     pub frames: [CanFrame; 2],
 }
 
-pub struct Bench {
+pub(crate) struct Bench {
     pub config: Config,
     pub route: Route,
     pub car: CarComputer,
@@ -94,12 +94,12 @@ pub struct Bench {
     pub garbage_only: bool,
 }
 
-pub fn mcity() -> Config {
+pub(crate) fn mcity() -> Config {
     Config::parse(include_str!("../../../examples/mcity.toml")).expect("mcity.toml parses")
 }
 
 impl Bench {
-    pub fn new(config: Config, start_m: f64, start_speed_mps: f64) -> Bench {
+    pub(crate) fn new(config: Config, start_m: f64, start_speed_mps: f64) -> Bench {
         let route = config.route().expect("route");
         let mut car = CarComputer::new(CarSetup {
             route: route.clone(),
@@ -126,23 +126,23 @@ impl Bench {
     }
 
     /// The virtual clock now.
-    pub fn now(&self) -> CarTime {
+    pub(crate) fn now(&self) -> CarTime {
         CarTime::virtual_ms(self.now_ms)
     }
 
     /// Feeds one BSM datagram through the car computer's intake.
-    pub fn feed_datagram(&mut self, datagram: &[u8]) {
+    pub(crate) fn feed_datagram(&mut self, datagram: &[u8]) {
         let now = self.now();
         self.car.on_datagram(datagram, now);
     }
 
     /// Frames the intake refused as undecodable so far.
-    pub fn bsm_rejected(&self) -> u64 {
+    pub(crate) fn bsm_rejected(&self) -> u64 {
         self.car.stats().undecodable
     }
 
     /// Runs one control cycle (inputs due at this time first).
-    pub fn cycle(&mut self) -> Sample {
+    pub(crate) fn cycle(&mut self) -> Sample {
         let now = self.now_ms;
         if self.gps_on && (now - T0_MS) % GPS_PERIOD_MS == 0 {
             let text: String = self.plant.nmea(&self.route, now).concat();
@@ -174,7 +174,7 @@ impl Bench {
         }
     }
 
-    pub fn run_for(&mut self, ms: i64) -> Vec<Sample> {
+    pub(crate) fn run_for(&mut self, ms: i64) -> Vec<Sample> {
         (0..ms / CYCLE_MS).map(|_| self.cycle()).collect()
     }
 }
