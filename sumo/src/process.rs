@@ -3,7 +3,7 @@
 
 use std::fs::File;
 use std::net::{Ipv4Addr, SocketAddr, TcpListener};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -16,7 +16,9 @@ const STDERR_TAIL_BYTES: usize = 2000;
 #[derive(Debug)]
 pub struct SumoChild {
     child: Child,
-    stderr_path: PathBuf,
+    /// SUMO's stderr: an unnamed temporary file (unlinked from the start),
+    /// so nothing is left behind even when this process is killed.
+    stderr: File,
     exited: Option<String>,
 }
 
@@ -29,19 +31,16 @@ pub fn free_port() -> Result<u16, SumoError> {
 }
 
 impl SumoChild {
-    /// Starts `program` with `args`, stdout discarded, stderr into a log
-    /// file next to the system temp dir. Sets `SUMO_HOME` for the child when
+    /// Starts `program` with `args`, stdout discarded, stderr into an
+    /// unnamed temporary file (its tail is quoted if SUMO dies). Sets `SUMO_HOME` for the child when
     /// the environment lacks it and Debian's location exists.
     pub fn spawn(program: &Path, args: &[String]) -> Result<SumoChild, SumoError> {
-        let stderr_path = std::env::temp_dir().join(format!(
-            "vrbridge-sumo-{}-{}.log",
-            std::process::id(),
-            unique_suffix()
-        ));
-        let stderr = File::create(&stderr_path).map_err(|source| SumoError::File {
-            path: stderr_path.clone(),
+        let log_error = |source| SumoError::File {
+            path: std::env::temp_dir(),
             source,
-        })?;
+        };
+        let stderr_log = tempfile::tempfile().map_err(log_error)?;
+        let stderr = stderr_log.try_clone().map_err(log_error)?;
         let mut cmd = Command::new(program);
         cmd.args(args)
             .stdin(Stdio::null())
@@ -56,7 +55,7 @@ impl SumoChild {
         })?;
         Ok(SumoChild {
             child,
-            stderr_path,
+            stderr: stderr_log,
             exited: None,
         })
     }
@@ -103,13 +102,11 @@ impl SumoChild {
             let _ = self.child.kill();
             let _ = self.child.wait();
         }
-        let _ = std::fs::remove_file(&self.stderr_path);
     }
 
     fn exited_error(&self, status: String) -> SumoError {
-        let text = std::fs::read(&self.stderr_path).unwrap_or_default();
-        let start = text.len().saturating_sub(STDERR_TAIL_BYTES);
-        let tail = String::from_utf8_lossy(&text[start..]).trim().to_string();
+        let text = read_tail(&self.stderr, STDERR_TAIL_BYTES);
+        let tail = String::from_utf8_lossy(&text).trim().to_string();
         SumoError::Exited {
             status,
             stderr_tail: if tail.is_empty() {
@@ -119,6 +116,19 @@ impl SumoChild {
             },
         }
     }
+}
+
+/// The last `max` bytes of `file`, read through its own handle.
+fn read_tail(file: &File, max: usize) -> Vec<u8> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut handle = file;
+    let len = handle.seek(SeekFrom::End(0)).unwrap_or(0);
+    let start = len.saturating_sub(max as u64);
+    let mut out = Vec::new();
+    if handle.seek(SeekFrom::Start(start)).is_ok() {
+        let _ = handle.take(max as u64).read_to_end(&mut out);
+    }
+    out
 }
 
 impl Drop for SumoChild {
