@@ -27,6 +27,13 @@ pub(crate) struct RehearseArgs {
     /// How the OBUs hand frames to the head units: wsmp (as heard) or raw.
     #[arg(long, value_enum, default_value_t = ObuForwardArg::Wsmp)]
     obu_forward: ObuForwardArg,
+    /// Pull the kill switch (SIGUSR1 to the bridge) after this many seconds;
+    /// the checks then want SAFE on every car's CAN in time.
+    #[arg(long, value_name = "S")]
+    kill_at: Option<f64>,
+    /// Release it (SIGUSR2) this many seconds later.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    kill_for: f64,
 }
 
 /// How an OBU hands what it hears to the head unit.
@@ -54,6 +61,8 @@ pub(crate) fn run(args: RehearseArgs) -> anyhow::Result<ExitCode> {
             ObuForwardArg::Raw => ObuForward::Raw,
         },
         exe,
+        kill_at_s: args.kill_at,
+        kill_for_s: args.kill_for,
     })?;
     Ok(if passed {
         ExitCode::SUCCESS

@@ -49,8 +49,34 @@ fn the_field_rehearsed_on_three_channels() {
     let lossy = Scratch::new("rehearse-lossy");
     let s = rehearse(
         &lossy,
-        &["--profile", "lossy", "--cars", "2", "--obu-forward", "raw"],
+        &[
+            "--profile",
+            "lossy",
+            "--cars",
+            "2",
+            "--obu-forward",
+            "raw",
+            "--kill-at",
+            "5",
+            "--kill-for",
+            "2",
+        ],
     );
+    // The kill switch: both cars' CAN said SAFE in time and ACTIVE again.
+    let checks = s["checks"].as_array().unwrap();
+    for name in [
+        "car1: SAFE within",
+        "car2: SAFE within",
+        "car1: ACTIVE again",
+        "car2: ACTIVE again",
+        "the bridge obeyed the kill switch",
+    ] {
+        let found = checks
+            .iter()
+            .any(|c| c["name"].as_str().unwrap().starts_with(name) && c["passed"] == true);
+        assert!(found, "{name}: {checks:#?}");
+    }
+    assert_eq!(s["kill_switch"].as_array().unwrap().len(), 2);
     for car in s["cars"].as_array().unwrap() {
         let loss = num(&car["downlink"]["loss_pct"]);
         assert!((2.0..10.0).contains(&loss), "5 % asked, {loss} % lost");

@@ -50,6 +50,22 @@ pub struct RehearseOptions {
     /// The `vrbridge` binary whose `bridge`, `air` and `vehicle`
     /// subcommands are the rehearsal's processes.
     pub exe: PathBuf,
+    /// Pull the kill switch (SIGUSR1 to the bridge) this many seconds in,
+    /// and release it (SIGUSR2) `kill_for_s` later.
+    pub kill_at_s: Option<f64>,
+    /// How long the kill switch stays pulled.
+    pub kill_for_s: f64,
+}
+
+/// Sends `signal` (`USR1`, `USR2`) to `pid` with the system's `kill`.
+fn signal(pid: u32, signal: &str) -> anyhow::Result<()> {
+    let status = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(pid.to_string())
+        .status()
+        .context("running kill")?;
+    anyhow::ensure!(status.success(), "kill -{signal} {pid}: {status}");
+    Ok(())
 }
 
 /// The shipped configs a rehearsal starts from.
@@ -134,6 +150,17 @@ pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
         "--duration {}: 5 to 3600 seconds",
         args.duration_s
     );
+    if let Some(at) = args.kill_at_s {
+        anyhow::ensure!(
+            at.is_finite()
+                && args.kill_for_s.is_finite()
+                && at >= 1.0
+                && args.kill_for_s > 0.0
+                && at + args.kill_for_s <= args.duration_s - 1.0,
+            "--kill-at {at} --kill-for {}: the switch must be pulled and released within the run, 1 s from either end",
+            args.kill_for_s
+        );
+    }
     let out = &args.out;
     std::fs::create_dir_all(out.join("logs"))
         .with_context(|| format!("creating {}", out.display()))?;
@@ -179,6 +206,7 @@ pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
         .collect();
     let positions = Arc::new(Mutex::new(vec![None; cars.len()]));
     let mut children = Vec::new();
+    let kill_events: Arc<Mutex<Vec<(&'static str, f64)>>> = Arc::new(Mutex::new(Vec::new()));
     let outcome: anyhow::Result<()> = runtime.block_on(async {
         let mut tasks = tokio::task::JoinSet::new();
         let downlinks = cars.iter().map(|h| h.air_down).collect();
@@ -307,6 +335,30 @@ pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
                 out.join("bridge.json").display().to_string(),
             ],
         )?);
+        if let Some(at) = args.kill_at_s {
+            let pid = children.last().map(|s: &Spawned| s.child.id()).unwrap_or(0);
+            let (events, hold) = (kill_events.clone(), args.kill_for_s);
+            tasks.spawn(async move {
+                tokio::time::sleep_until(tokio::time::Instant::from_std(
+                    started + Duration::from_secs_f64(at),
+                ))
+                .await;
+                signal(pid, "USR1")?;
+                events
+                    .lock()
+                    .expect("events")
+                    .push(("stop", started.elapsed().as_secs_f64() * 1e3));
+                tracing::info!(pid, "kill switch pulled (SIGUSR1 to the bridge)");
+                tokio::time::sleep(Duration::from_secs_f64(hold)).await;
+                signal(pid, "USR2")?;
+                events
+                    .lock()
+                    .expect("events")
+                    .push(("resume", started.elapsed().as_secs_f64() * 1e3));
+                tracing::info!(pid, "kill switch released (SIGUSR2 to the bridge)");
+                Ok(())
+            });
+        }
         tracing::info!(
             cars = args.cars,
             profile = args.profile.as_str(),
@@ -341,6 +393,7 @@ pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
         stale_after_ms,
         max_age_ms,
         safe_on_stale,
+        kill_events: kill_events.lock().expect("events").clone(),
         failed_processes: failed,
         rsu: rsu_counters.lock().expect("rsu").clone(),
         obus: obu_counters

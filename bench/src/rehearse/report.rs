@@ -21,6 +21,8 @@ pub(crate) struct Run {
     pub(crate) stale_after_ms: f64,
     pub(crate) max_age_ms: f64,
     pub(crate) safe_on_stale: bool,
+    /// The kill switch's moves: ("stop" | "resume", ms since the start).
+    pub(crate) kill_events: Vec<(&'static str, f64)>,
     pub(crate) failed_processes: Vec<String>,
     pub(crate) rsu: RsuCounters,
     pub(crate) obus: Vec<ObuCounters>,
@@ -237,6 +239,19 @@ pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
             "head_unit": head_unit,
         }));
         let _ = applied;
+        kill_switch_checks(&mut checks, run, &name, trace);
+    }
+    if run.kill_events.iter().any(|(what, _)| *what == "stop") {
+        let stops = bridge["broadcast_stops"]
+            .as_u64()
+            .or_else(|| bridge["core"]["broadcast_stops"].as_u64())
+            .unwrap_or(0);
+        check(
+            &mut checks,
+            "the bridge obeyed the kill switch",
+            stops >= 1,
+            format!("{stops} broadcast stops counted by the bridge"),
+        );
     }
     let applied = bridge["core"]["car_bsms_applied"].as_u64().unwrap_or(0);
     check(
@@ -256,6 +271,7 @@ pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
         "seed": run.seed,
         "obu_forward": run.obu_forward,
         "passed": checks.iter().all(|c| c.passed),
+        "kill_switch": run.kill_events.iter().map(|(what, at_ms)| json!({"event": what, "at_ms": at_ms})).collect::<Vec<_>>(),
         "checks": checks,
         "rsu": run.rsu,
         "bridge": bridge,
@@ -268,6 +284,46 @@ pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
     )?;
     std::fs::write(out.join("report.html"), html(&value, &checks, run))?;
     Ok(Summary { checks, value })
+}
+
+/// With the kill switch pulled: the car's CAN says SAFE within its BSM
+/// timeout (plus the air's delay and a CAN cycle) of the stop, and the car
+/// drives ACTIVE again after the release.
+fn kill_switch_checks(checks: &mut Vec<Check>, run: &Run, name: &str, trace: &CarTrace) {
+    let at = |what: &str| {
+        run.kill_events
+            .iter()
+            .find(|(w, _)| *w == what)
+            .map(|e| e.1)
+    };
+    let Some(stop_ms) = at("stop") else { return };
+    let bound_ms = run.stale_after_ms + 250.0;
+    let first_safe = trace.safe_at_ms.iter().copied().find(|t| *t >= stop_ms);
+    check(
+        checks,
+        format!("{name}: SAFE within {bound_ms:.0} ms of the kill switch"),
+        first_safe.is_some_and(|t| t - stop_ms <= bound_ms),
+        match first_safe {
+            Some(t) => format!("SAFE on CAN {:.0} ms after the stop", t - stop_ms),
+            None => "never SAFE after the stop".to_string(),
+        },
+    );
+    if let Some(resume_ms) = at("resume") {
+        let active_again = trace
+            .samples
+            .iter()
+            .find(|s| s.t_s * 1e3 > resume_ms && !s.safe)
+            .map(|s| s.t_s * 1e3 - resume_ms);
+        check(
+            checks,
+            format!("{name}: ACTIVE again after the release"),
+            active_again.is_some(),
+            match active_again {
+                Some(ms) => format!("ACTIVE {ms:.0} ms after the release"),
+                None => "still SAFE at the end".to_string(),
+            },
+        );
+    }
 }
 
 fn cell(v: &Value) -> String {
