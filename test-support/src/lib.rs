@@ -28,6 +28,6 @@ pub use cli::{read_json, read_log, spawn_logged, wait_logged};
 pub use mosquitto::Mosquitto;
 pub use nmea::{drive_nmea, Order, MCITY, T0_MS};
 pub use ports::{free_tcp_port, free_udp_port};
-pub use process::{wait_or_kill, Exited};
+pub use process::{output_of, wait_or_kill, Exited};
 pub use scratch::Scratch;
 pub use tools::{require_tool, skip, tool, tools_required, REQUIRE_TOOLS_ENV};

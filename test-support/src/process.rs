@@ -1,7 +1,8 @@
 //! Child processes with a deadline: a hung peer fails the test instead of
 //! hanging the suite.
 
-use std::process::{Child, ExitStatus};
+use std::io::Write;
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// How a waited-for child ended.
@@ -27,4 +28,22 @@ pub fn wait_or_kill(child: &mut Child, limit: Duration) -> Exited {
             }
         }
     }
+}
+
+/// Runs `program` with `args`, `stdin` written to its standard input (then
+/// closed), and returns what it printed and how it exited.
+pub fn output_of(program: &str, args: &[&str], stdin: Option<&[u8]>) -> Output {
+    let mut child = Command::new(program)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{program} starts: {e}"));
+    let mut input = child.stdin.take().expect("a piped stdin");
+    if let Some(bytes) = stdin {
+        input.write_all(bytes).expect("the child reads its stdin");
+    }
+    drop(input);
+    child.wait_with_output().expect("the child's output")
 }

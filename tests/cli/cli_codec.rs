@@ -1,7 +1,6 @@
 //! `vrbridge decode` and `vrbridge encode` as a user runs them.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use test_support::Scratch;
 
 const CORE_ONLY: &str =
@@ -9,18 +8,7 @@ const CORE_ONLY: &str =
 const WITH_PART_II: &str = "00143e57c93bc000350726e260bb965c6668a53be0ff7ffff0001000fd7ccfa1007fff80000000010038c001011040569033e340fffe6400207240d10000004bf0";
 
 fn vrbridge(args: &[&str], stdin: Option<&[u8]>) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("vrbridge starts");
-    if let Some(input) = stdin {
-        child.stdin.take().unwrap().write_all(input).unwrap();
-    }
-    drop(child.stdin.take());
-    child.wait_with_output().unwrap()
+    test_support::output_of(env!("CARGO_BIN_EXE_vrbridge"), args, stdin)
 }
 
 fn stdout_lines(out: &Output) -> Vec<serde_json::Value> {

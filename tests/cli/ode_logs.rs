@@ -12,19 +12,7 @@ use std::time::Duration;
 use test_support::Scratch;
 
 fn vrbridge(args: &[&str], stdin: Option<&[u8]>) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("vrbridge starts");
-    let input = child.stdin.take().unwrap();
-    if let Some(bytes) = stdin {
-        let mut input = input;
-        input.write_all(bytes).unwrap();
-    }
-    child.wait_with_output().unwrap()
+    test_support::output_of(env!("CARGO_BIN_EXE_vrbridge"), args, stdin)
 }
 
 fn public(name: &str) -> String {

@@ -1,23 +1,11 @@
 //! `vrbridge decode` on recordings: pcapng, pcap from stdin, JSON lines,
 //! ODE logs, damaged files, and `--csv`.
 
-use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 
 fn vrbridge(args: &[&str], stdin: Option<&[u8]>) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("vrbridge starts");
-    if let Some(input) = stdin {
-        child.stdin.take().unwrap().write_all(input).unwrap();
-    }
-    drop(child.stdin.take());
-    child.wait_with_output().unwrap()
+    test_support::output_of(env!("CARGO_BIN_EXE_vrbridge"), args, stdin)
 }
 
 fn sample(name: &str) -> String {
