@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 # Debian packages the tests use: the real peers (SUMO, mosquitto, tshark,
 # can-utils, gpsd) and what the tests drive them with.
-DEBIAN_PACKAGES=(tshark tcpdump sumo mosquitto openssl can-utils gpsd gpsd-clients fonts-dejavu-core time)
+DEBIAN_PACKAGES=(tshark tcpdump sumo mosquitto openssl can-utils gpsd gpsd-clients fonts-dejavu-core time procps)
 missing=()
 for pkg in "${DEBIAN_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
