@@ -4,8 +4,9 @@
 #![allow(dead_code)]
 
 use j2735::{sec_mark_of, Bsm};
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
 use std::time::{SystemTime, UNIX_EPOCH};
 use vehicle::can::candump::parse_line;
 use vehicle::can::dbc::Database;
@@ -182,4 +183,37 @@ pub(crate) fn assert_gps_lost_and_back(
 /// The stats file.
 pub(crate) fn read_stats(path: &Path) -> serde_json::Value {
     test_support::read_json(path)
+}
+
+/// Starts a python3 `script` (with `args`) that opens a pseudo-terminal
+/// and prints one line when it is ready; returns the child and that line
+/// once `ready(line)` holds. `None`, with the one SKIPPED line, where
+/// python3 (required under scripts/test.sh) or a pseudo-terminal is missing.
+pub(crate) fn start_pty_feeder(
+    test: &str,
+    script: &str,
+    args: &[&std::ffi::OsStr],
+    ready: impl Fn(&str) -> bool,
+) -> Option<(Child, String)> {
+    let python3 = test_support::require_tool(test, "python3", "python3")?;
+    let mut feeder = Command::new(python3)
+        .args(["-c", script])
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 runs");
+    let mut line = String::new();
+    let read = feeder
+        .stdout
+        .take()
+        .map(|out| BufReader::new(out).read_line(&mut line));
+    let line = line.trim().to_string();
+    if !matches!(read, Some(Ok(n)) if n > 0) || !ready(&line) {
+        let _ = feeder.kill();
+        let _ = feeder.wait();
+        test_support::skip(test, "no pseudo-terminal available");
+        return None;
+    }
+    Some((feeder, line))
 }

@@ -7,12 +7,10 @@
 
 use crate::support::{bsm_stamped, read_stats, unix_ms, vehicle, work_dir, StderrLines, MCITY};
 use j2735::Bsm;
-use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
-use test_support::{require_tool, skip};
 
 /// What one sender sends each round: a BSM stamped this far from the
 /// sender's clock (system now + `clock_offset_ms`), or one without secMark.
@@ -248,33 +246,14 @@ while time.time() < end:
 fn a_live_receivers_time_is_the_cars_clock() {
     // The GPS says it is 5 s later than the system clock does; the OBU's
     // senders are on true (GPS) time.
-    let Some(python3) = require_tool(
+    let Some((mut feeder, tty)) = crate::support::start_pty_feeder(
         "a_live_receivers_time_is_the_cars_clock",
-        "python3",
-        "python3",
+        ZDA_FEEDER,
+        &["5.0".as_ref()],
+        |tty| Path::new(tty).exists(),
     ) else {
         return;
     };
-    let mut feeder = Command::new(python3)
-        .args(["-c", ZDA_FEEDER, "5.0"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 runs");
-    let mut tty = String::new();
-    let read = feeder
-        .stdout
-        .take()
-        .map(|out| BufReader::new(out).read_line(&mut tty));
-    let tty = tty.trim().to_string();
-    if !matches!(read, Some(Ok(n)) if n > 0) || !Path::new(&tty).exists() {
-        let _ = feeder.kill();
-        let _ = feeder.wait();
-        skip(
-            "a_live_receivers_time_is_the_cars_clock",
-            "no pseudo-terminal available",
-        );
-        return;
-    }
     let gps = format!("serial:{tty}@4800");
     // On GPS time, BSMs stamped by the senders now are fresh; stamped by
     // the car's (wrong) system clock they are 5 s old.

@@ -4,10 +4,8 @@
 //! tokio-serial; a receiver unplugged and plugged in again mid-run is read
 //! again. Skipped, visibly, where no python3 or pty is available.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
-use test_support::{require_tool, skip};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -34,34 +32,14 @@ fn head_unit_reads_nmea_from_a_serial_port() {
     let log = dir.join("car.nmea");
     std::fs::write(&log, nmea).unwrap();
 
-    let Some(python3) = require_tool(
+    let Some((mut feeder, tty)) = crate::support::start_pty_feeder(
         "head_unit_reads_nmea_from_a_serial_port",
-        "python3",
-        "python3",
+        PTY_FEEDER,
+        &[log.as_os_str()],
+        |tty| Path::new(tty).exists(),
     ) else {
         return;
     };
-    let mut feeder = Command::new(python3)
-        .args(["-c", PTY_FEEDER])
-        .arg(&log)
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 runs");
-    let mut tty = String::new();
-    let read = feeder
-        .stdout
-        .take()
-        .map(|out| BufReader::new(out).read_line(&mut tty));
-    let tty = tty.trim().to_string();
-    if !matches!(read, Some(Ok(n)) if n > 0) || !Path::new(&tty).exists() {
-        let _ = feeder.kill();
-        let _ = feeder.wait();
-        skip(
-            "head_unit_reads_nmea_from_a_serial_port",
-            "no pseudo-terminal available",
-        );
-        return;
-    }
 
     let stats_path = dir.join("stats.json");
     let status = Command::new(env!("CARGO_BIN_EXE_vrbridge"))
@@ -136,35 +114,14 @@ fn an_unplugged_receiver_is_read_again_when_plugged_back() {
     let log = dir.join("car.nmea");
     std::fs::write(&log, drive_nmea(20.0, 15.0, 100, Order::GgaRmcVtg)).unwrap();
     let link = dir.join("gps-receiver");
-    let Some(python3) = require_tool(
+    let Some((mut feeder, _said)) = crate::support::start_pty_feeder(
         "an_unplugged_receiver_is_read_again_when_plugged_back",
-        "python3",
-        "python3",
+        PLUG_FEEDER,
+        &[log.as_os_str(), link.as_os_str()],
+        |_| link.exists(),
     ) else {
         return;
     };
-    let mut feeder = Command::new(python3)
-        .args(["-c", PLUG_FEEDER])
-        .arg(&log)
-        .arg(&link)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 runs");
-    let mut said = String::new();
-    let read = feeder
-        .stdout
-        .take()
-        .map(|out| BufReader::new(out).read_line(&mut said));
-    if !matches!(read, Some(Ok(n)) if n > 0) || !link.exists() {
-        let _ = feeder.kill();
-        let _ = feeder.wait();
-        skip(
-            "an_unplugged_receiver_is_read_again_when_plugged_back",
-            "no pseudo-terminal available",
-        );
-        return;
-    }
     let can_log = dir.join("can.log");
     let stats_path = dir.join("stats.json");
     let mut child = vehicle(&["--gps", &format!("serial:{}@4800", link.display())])
