@@ -196,8 +196,8 @@ pub(crate) async fn car_model(
                 let d = state.distance_m;
                 others.lock().expect("cars")[usize::from(setup.hosts.index)] = Some(d);
                 let mut now_overlapping = BTreeSet::new();
-                for (id, (lat, lon)) in truth.lock().expect("truth").positions.iter() {
-                    if let Some(p) = setup.route.project(*lat, *lon) {
+                for (id, lat, lon) in truth.lock().expect("truth").fresh(now) {
+                    if let Some(p) = setup.route.project(lat, lon) {
                         if p.lateral_offset_m <= SAME_LANE_M && (p.distance_m - d).abs() < OVERLAP_M {
                             now_overlapping.insert(hex::encode_upper(id));
                         }

@@ -36,8 +36,27 @@ pub enum ObuForward {
 /// the ground truth a rehearsal's collision check uses.
 #[derive(Debug, Default)]
 pub(crate) struct VirtualTruth {
-    /// TemporaryID → (latitude, longitude).
-    pub(crate) positions: HashMap<[u8; 4], (f64, f64)>,
+    /// TemporaryID → (latitude, longitude, when the RSU sent it).
+    positions: HashMap<[u8; 4], (f64, f64, Instant)>,
+}
+
+impl VirtualTruth {
+    /// How long a position stands for the vehicle: three steps. A vehicle
+    /// the bridge stopped sending (it left, it is out of the relevance
+    /// radius, the kill switch is pulled) is no obstacle at its last place.
+    const FRESH_FOR: std::time::Duration = std::time::Duration::from_millis(300);
+
+    fn insert(&mut self, id: [u8; 4], latitude_deg: f64, longitude_deg: f64, at: Instant) {
+        self.positions.insert(id, (latitude_deg, longitude_deg, at));
+    }
+
+    /// The positions sent within the last three steps before `now`.
+    pub(crate) fn fresh(&self, now: Instant) -> impl Iterator<Item = ([u8; 4], f64, f64)> + '_ {
+        self.positions
+            .iter()
+            .filter(move |(_, p)| now.saturating_duration_since(p.2) <= Self::FRESH_FOR)
+            .map(|(id, p)| (*id, p.0, p.1))
+    }
 }
 
 /// What the RSU did.
@@ -106,7 +125,7 @@ pub(crate) async fn rsu(
                 let Some(frame) = payload else { continue };
                 if let Ok(bsm) = Bsm::decode(&frame) {
                     if let (Some(lat), Some(lon)) = (bsm.latitude_deg, bsm.longitude_deg) {
-                        truth.lock().expect("truth").positions.insert(bsm.temporary_id, (lat, lon));
+                        truth.lock().expect("truth").insert(bsm.temporary_id, lat, lon, Instant::now());
                     }
                 }
                 let on_air = wrap_wsmp(PSID_BSM, &wrap_ieee1609_unsecured(&frame));

@@ -203,7 +203,6 @@ pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
                 }
             ),
         );
-        let applied = bridge["core"]["car_bsms_applied"].as_u64().unwrap_or(0);
         let sent = head_unit["own_bsm_sent"].as_u64();
         let (received, lost) = (down["received"].as_u64(), down["lost"].as_u64());
         cars.push(json!({
@@ -238,7 +237,6 @@ pub(crate) fn write(out: &Path, run: &Run) -> anyhow::Result<Summary> {
             "safety": head_unit["safety"],
             "head_unit": head_unit,
         }));
-        let _ = applied;
         kill_switch_checks(&mut checks, run, &name, trace);
     }
     if run.kill_events.iter().any(|(what, _)| *what == "stop") {
