@@ -5,10 +5,10 @@
 //! counters as JSON when asked.
 
 use anyhow::Context as _;
+use car::config::Config;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
-use vehicle::config::Config;
 use vehicle::shell::endpoints::{parse_allow, parse_bsm_in, parse_bsm_out, parse_can, parse_gps};
 use vehicle::shell::{run_until, Framing, RunOptions, RunStats};
 

@@ -41,6 +41,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
         &[
             "air",
             "bridge",
+            "car",
             "corridor",
             "j2735",
             "recordings",

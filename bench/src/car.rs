@@ -6,12 +6,12 @@
 //! frames are bytes in and out.
 
 use super::human_car::HumanCar;
-use vehicle::bsm_age::AgeStats;
-use vehicle::head_unit::ControlParams;
-use vehicle::plant::{Plant, PlantConfig};
-use vehicle::route::Route;
-use vehicle::safety::SafetyConfig;
-use vehicle::{CarComputer, CarTime, FrameIntake};
+use ::car::bsm_age::AgeStats;
+use ::car::head_unit::ControlParams;
+use ::car::plant::{Plant, PlantConfig};
+use ::car::route::Route;
+use ::car::safety::SafetyConfig;
+use ::car::{CarComputer, CarTime, FrameIntake};
 
 /// Who drives the car.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -120,7 +120,7 @@ fn at(unix_ms: i64) -> CarTime {
 impl Car {
     /// A car at its start, not yet heard from.
     pub(crate) fn new(setup: CarSetup) -> anyhow::Result<Car> {
-        let mut computer = CarComputer::new(vehicle::CarSetup {
+        let mut computer = CarComputer::new(car::CarSetup {
             route: setup.route.clone(),
             control: setup.control,
             safety: setup.safety,
@@ -305,9 +305,9 @@ impl Car {
 mod tests {
     use super::*;
     use crate::route::car_route;
+    use ::car::geodesy::Wgs84;
     use corridor::Scenario;
     use j2735::Bsm;
-    use vehicle::geodesy::Wgs84;
 
     fn car(driver: CarDriver) -> Car {
         let s = Scenario::mcity_corridor();

@@ -1,11 +1,11 @@
 //! The bench config file (`bench.toml`): which traffic, how long, where the
 //! car starts, and the head unit's tuning (the `vehicle` crate's own types).
 
+use ::car::head_unit::ControlParams;
+use ::car::plant::PlantConfig;
+use ::car::safety::SafetyConfig;
 use serde::Deserialize;
 use std::path::PathBuf;
-use vehicle::head_unit::ControlParams;
-use vehicle::plant::PlantConfig;
-use vehicle::safety::SafetyConfig;
 
 /// The whole file; every field has a default.
 #[derive(Debug, Clone, Deserialize)]

@@ -6,6 +6,8 @@
 //! traffic; this is that human, seeing the virtual vehicles only through
 //! their BSMs. Pure: time is an argument.
 
+use ::car::following::{LaneAhead, VehicleAhead};
+use ::car::route::{Route, RouteConfig, SpeedLimit};
 use corridor::gap_acceptance::{Downstream, GapRule, PriorityVehicle, Yielding};
 use corridor::human::{self, Situation};
 use corridor::idm::Leader;
@@ -14,8 +16,6 @@ use corridor::scenario::{HumanModel, HumanSpec, Priority};
 use corridor::w99::W99Noise;
 use corridor::Scenario;
 use std::collections::HashMap;
-use vehicle::following::{LaneAhead, VehicleAhead};
-use vehicle::route::{Route, RouteConfig, SpeedLimit};
 
 /// A priority-stream vehicle farther than this from its approach's centre
 /// line is on another road.
@@ -57,7 +57,7 @@ impl HumanCar {
     /// The scenario's human driver for its test route `route` (built from
     /// the scenario, see `car_route`; the approaches are placed at its origin).
     pub(crate) fn new(scenario: &Scenario, route: Route, seed: u64) -> anyhow::Result<HumanCar> {
-        let origin = vehicle::geodesy::OriginConfig::from(route.origin());
+        let origin = ::car::geodesy::OriginConfig::from(route.origin());
         let h = &scenario.human;
         let mut lines = Vec::new();
         for z in &scenario.zones {
@@ -230,7 +230,7 @@ impl HumanCar {
 mod tests {
     use super::*;
     use crate::route::car_route;
-    use vehicle::geodesy::Wgs84;
+    use ::car::geodesy::Wgs84;
 
     const ORIGIN: Wgs84 = Wgs84 {
         latitude_deg: 42.3,

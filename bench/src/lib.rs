@@ -13,7 +13,7 @@
 //! acceptance at the yield lines, collision guard), seeing the virtual
 //! vehicles only through their BSMs, commanding the same plant through its
 //! lags; it sends untagged BSMs. The VD car's safety layer keeps a rear-end
-//! spacing behind the vehicle ahead in its lane (`vehicle::following`).
+//! spacing behind the vehicle ahead in its lane (`::car::following`).
 //!
 //! Latency on loopback: without TCP_NODELAY each forwarded PUBLISH would
 //! wait for the peer's delayed ACK (~40 ms); the MQTT clients set it, the

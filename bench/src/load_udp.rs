@@ -40,6 +40,9 @@ use super::{bsm_of, write_report, LoadReport, Rates, Transport, RATE_HZ, SLICES_
 use crate::config::BenchConfig;
 use crate::latency::HopLatency;
 use crate::route::car_route;
+use ::car::geodesy::Wgs84;
+use ::car::gps::GpsFix;
+use ::car::{CarComputer, CarTime, FrameIntake};
 use anyhow::Context;
 use serde::Serialize;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -48,11 +51,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use transport::{Framing, Inbound, LogLimiter, UdpRx, UdpTx};
-use vehicle::geodesy::Wgs84;
-use vehicle::gps::GpsFix;
 use vehicle::shell::can_sink::CanSink;
 use vehicle::shell::endpoints::CanEndpoint;
-use vehicle::{CarComputer, CarTime, FrameIntake};
 
 /// Steps whose send instants are kept: a frame arriving more than this many
 /// steps (400 ms) after it was sent finds its slot reused and is counted as
@@ -207,7 +207,7 @@ impl CarPath {
             course_deg: Some(heading),
             ..GpsFix::default()
         };
-        let car = CarComputer::new(vehicle::CarSetup {
+        let car = CarComputer::new(car::CarSetup {
             route,
             control: config.control,
             safety: config.safety,

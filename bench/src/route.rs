@@ -1,10 +1,10 @@
 //! The car's route, built from the simulator's scenario so the head unit and
 //! the simulator agree on every metre (geometry, limits, zones).
 
+use ::car::geodesy::Wgs84;
+use ::car::route::{Route, RouteConfig, SpeedLimit, Zone, ZoneRelation};
 use corridor::scenario::ZoneKind;
 use corridor::Scenario;
-use vehicle::geodesy::Wgs84;
-use vehicle::route::{Route, RouteConfig, SpeedLimit, Zone, ZoneRelation};
 
 /// The test route of `scenario` as the head unit's route, placed at `origin`.
 pub(crate) fn car_route(scenario: &Scenario, origin: Wgs84) -> anyhow::Result<Route> {

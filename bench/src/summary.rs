@@ -100,7 +100,7 @@ pub(crate) struct Summary {
     /// Collisions the simulator counted in both runs.
     pub collisions: u64,
     /// Control cycles (both runs) in which the vehicle ahead that the car's
-    /// head unit tracks from the BSMs (`vehicle::following`: within 2 m of
+    /// head unit tracks from the BSMs (`::car::following`: within 2 m of
     /// the route, heading along it, a 5 m length assumed) overlapped the
     /// car: an upper bound on the car's own collisions, which the simulator
     /// counts in `collisions` (vehicles merging alongside count here).

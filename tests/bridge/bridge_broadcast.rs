@@ -467,9 +467,9 @@ fn a_radius_that_is_no_distance_is_refused_naming_the_field_and_file() {
 fn nmea_file(scratch: &Scratch, seconds: usize) -> PathBuf {
     let text =
         std::fs::read_to_string(Path::new(ROOT).join("vehicle/examples/mcity.toml")).unwrap();
-    let config = vehicle::config::Config::parse(&text).unwrap();
+    let config = car::config::Config::parse(&text).unwrap();
     let route = config.route().unwrap();
-    let mut plant = vehicle::plant::Plant::new(config.plant, 20.0, 10.0);
+    let mut plant = car::plant::Plant::new(config.plant, 20.0, 10.0);
     let t0_ms = 1_702_566_000_000;
     let mut nmea = String::new();
     for k in 0..seconds * 10 {
@@ -483,7 +483,7 @@ fn nmea_file(scratch: &Scratch, seconds: usize) -> PathBuf {
 
 /// (unix µs, Mode) of every VRB_SpeedCommand in a candump log.
 fn modes(log: &Path) -> Vec<(i64, f64)> {
-    use vehicle::can::{candump::parse_line, dbc::Database, VRBRIDGE_DBC};
+    use car::can::{candump::parse_line, dbc::Database, VRBRIDGE_DBC};
     let db = Database::parse(VRBRIDGE_DBC).unwrap();
     std::fs::read_to_string(log)
         .unwrap()

@@ -3,14 +3,14 @@
 //! model's NMEA, scratch folders and JSON are test_support's).
 #![allow(dead_code)]
 
+use car::can::candump::parse_line;
+use car::can::dbc::Database;
+use car::can::VRBRIDGE_DBC;
 use j2735::{sec_mark_of, Bsm};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{SystemTime, UNIX_EPOCH};
-use vehicle::can::candump::parse_line;
-use vehicle::can::dbc::Database;
-use vehicle::can::VRBRIDGE_DBC;
 
 pub(crate) use test_support::{drive_nmea, Order, Scratch, MCITY};
 

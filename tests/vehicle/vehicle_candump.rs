@@ -4,18 +4,18 @@
 //! commanded. Runs python from `.venv` if it has cantools, else makes a venv
 //! in the build's temp folder (`CARGO_TARGET_TMPDIR`) and pip-installs `vehicle/can/requirements.txt`.
 
+use car::can::candump::log_line;
+use car::config::Config;
+use car::head_unit::Recommendation;
+use car::plant::Plant;
+use car::safety::SafeCommand;
+use car::{CarComputer, CarSetup, CarTime};
 use j2735::{sec_mark_of, Bsm, VrTag};
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 use test_support::{drive_nmea, free_udp_port, require_tool, Order, Scratch, T0_MS};
-use vehicle::can::candump::log_line;
-use vehicle::config::Config;
-use vehicle::head_unit::Recommendation;
-use vehicle::plant::Plant;
-use vehicle::safety::SafeCommand;
-use vehicle::{CarComputer, CarSetup, CarTime};
 
 const MCITY: &str = include_str!("../../vehicle/examples/mcity.toml");
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -302,7 +302,7 @@ fn cantools_decodes_every_frame_to_what_the_head_unit_commanded() {
             k,
         );
         saw.0 |= rec.leader.is_some();
-        saw.1 |= cmd.mode() == vehicle::safety::Mode::Safe;
+        saw.1 |= cmd.mode() == car::safety::Mode::Safe;
         saw.2 |= rec.control_zone.is_none();
     }
     assert!(

@@ -3,11 +3,11 @@
 //! `vcan0` or `can0`; tries to create `vcan0` (root, vcan module), and
 //! otherwise prints "SKIPPED: …: no CAN interface".
 
+use car::can::candump::parse_line;
+use car::can::{checksum, VRBRIDGE_DBC};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
-use vehicle::can::candump::parse_line;
-use vehicle::can::{checksum, VRBRIDGE_DBC};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -65,7 +65,7 @@ fn speed_commands_reach_a_socketcan_interface() {
     let _ = dump.kill();
     let out = dump.wait_with_output().unwrap();
     assert!(status.success());
-    let db = vehicle::can::dbc::Database::parse(VRBRIDGE_DBC).unwrap();
+    let db = car::can::dbc::Database::parse(VRBRIDGE_DBC).unwrap();
     let frames: Vec<_> = String::from_utf8_lossy(&out.stdout)
         .lines()
         .filter_map(parse_line)

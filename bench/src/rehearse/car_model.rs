@@ -7,6 +7,11 @@
 
 use super::radio::VirtualTruth;
 use super::topology::CarHosts;
+use ::car::can::cannelloni;
+use ::car::can::dbc::Database;
+use ::car::can::VRBRIDGE_DBC;
+use ::car::plant::{Plant, PlantConfig};
+use ::car::route::Route;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
@@ -14,11 +19,6 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{TcpListener, UdpSocket};
 use tokio::sync::watch;
-use vehicle::can::cannelloni;
-use vehicle::can::dbc::Database;
-use vehicle::can::VRBRIDGE_DBC;
-use vehicle::plant::{Plant, PlantConfig};
-use vehicle::route::Route;
 
 /// The speed command's CAN identifier (`VRB_SpeedCommand` in the DBC).
 const SPEED_COMMAND_ID: u32 = 752;

@@ -180,7 +180,7 @@ pub fn run(args: RehearseOptions) -> anyhow::Result<bool> {
     let bridge_config = out.join("bridge.toml");
     std::fs::write(&bridge_config, bridge_toml)?;
     let vehicle =
-        vehicle::config::Config::parse(MCITY_TOML).context("vehicle/examples/mcity.toml")?;
+        ::car::config::Config::parse(MCITY_TOML).context("vehicle/examples/mcity.toml")?;
     let route = vehicle
         .route()
         .context("the route of vehicle/examples/mcity.toml")?;

@@ -2,9 +2,9 @@
 //! UDP.
 
 use super::endpoints::CanEndpoint;
-use crate::can::candump::log_line;
-use crate::can::cannelloni;
-use crate::can::CanFrame;
+use car::can::candump::log_line;
+use car::can::cannelloni;
+use car::can::CanFrame;
 use std::io::Write;
 
 /// An open CAN output.

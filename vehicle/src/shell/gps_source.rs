@@ -7,9 +7,9 @@
 //! loop aborts the task when the run ends.
 
 use super::endpoints::GpsEndpoint;
-use crate::gps::gpsd::{parse_line, WATCH_COMMAND};
-use crate::gps::nmea_in::{NmeaCounters, NmeaDecoder};
-use crate::gps::GpsFix;
+use car::gps::gpsd::{parse_line, WATCH_COMMAND};
+use car::gps::nmea_in::{NmeaCounters, NmeaDecoder};
+use car::gps::GpsFix;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};

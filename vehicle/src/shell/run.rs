@@ -6,11 +6,11 @@ use super::bsm_io::{BsmEvent, BsmInput, BsmOutput};
 use super::can_sink::CanSink;
 use super::endpoints::{BsmEndpoint, CanEndpoint, GpsEndpoint};
 use super::gps_source::{self, GpsQueue, GpsSourceCounters, SharedGpsCounters};
-use crate::bsm_age::{AgeStats, AgeVerdict};
-use crate::car_clock::ClockSource;
-use crate::config::Config;
-use crate::head_unit::{HeadUnitCounters, Recommendation};
-use crate::safety::{SafeCommand, SafetyCounters};
+use car::bsm_age::{AgeStats, AgeVerdict};
+use car::car_clock::ClockSource;
+use car::config::Config;
+use car::head_unit::{HeadUnitCounters, Recommendation};
+use car::safety::{SafeCommand, SafetyCounters};
 use car::{CarComputer, CarSetup, CarTime, FrameIntake};
 use ipnet::IpNet;
 use j2735::Bsm;
@@ -137,10 +137,10 @@ pub struct RunStats {
 pub enum RunError {
     /// The route in the config is invalid.
     #[error(transparent)]
-    Route(#[from] crate::route::RouteError),
+    Route(#[from] car::route::RouteError),
     /// The DBC is invalid.
     #[error(transparent)]
-    Dbc(#[from] crate::can::dbc::DbcError),
+    Dbc(#[from] car::can::dbc::DbcError),
     /// A BSM endpoint could not be opened.
     #[error(transparent)]
     Bsm(#[from] super::bsm_io::BsmIoError),
@@ -457,7 +457,7 @@ async fn run_inner(
 fn warn_dropped(
     bsm: &Bsm,
     verdict: AgeVerdict,
-    limits: &crate::safety::SafetyConfig,
+    limits: &car::safety::SafetyConfig,
     held_back: u64,
 ) {
     let id = hex_id(bsm.temporary_id);

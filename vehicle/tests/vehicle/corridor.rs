@@ -4,9 +4,9 @@
 //! bounds.
 
 use crate::common::{mcity, Bench, Sample, VirtualLeader, CYCLE_MS, T0_MS};
-use vehicle::head_unit::Guidance;
-use vehicle::route::ZoneRelation;
-use vehicle::safety::Mode;
+use car::head_unit::Guidance;
+use car::route::ZoneRelation;
+use car::safety::Mode;
 
 const START_SPEED_MPS: f64 = 15.0;
 const RUN_MS: i64 = 150_000;
@@ -35,7 +35,7 @@ fn crossing_time_s(samples: &[Sample], at_m: f64) -> Option<f64> {
 /// command, car) with the zones shaded, for people to look at.
 fn write_speed_plot(
     samples: &[Sample],
-    route: &vehicle::route::Route,
+    route: &car::route::Route,
     name: &str,
 ) -> std::path::PathBuf {
     use std::fmt::Write as _;

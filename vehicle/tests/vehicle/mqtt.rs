@@ -2,10 +2,10 @@
 //! arrive over MQTT, the car's own BSMs go back over MQTT, through an
 //! embedded broker on loopback; GPS comes from an NMEA file of the car model.
 
+use car::config::Config;
 use j2735::{sec_mark_of, Bsm, VrTag};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use transport::{topics, EmbeddedBroker, MqttLink, MqttUrl};
-use vehicle::config::Config;
 use vehicle::shell::endpoints::{BsmEndpoint, CanEndpoint, GpsEndpoint};
 use vehicle::shell::{run, Framing, RunOptions};
 

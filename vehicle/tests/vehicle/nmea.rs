@@ -3,8 +3,8 @@
 //! examples, with bad checksums, partial lines, foreign sentences, void
 //! fixes and noise mixed in, fed in awkward chunk sizes.
 
-use vehicle::gps::nmea_in::NmeaDecoder;
-use vehicle::gps::MPS_PER_KNOT;
+use car::gps::nmea_in::NmeaDecoder;
+use car::gps::MPS_PER_KNOT;
 
 /// A receiver's stream as a serial port delivers it: the first line cut
 /// (the port was opened mid-sentence), CRLF endings.
@@ -70,7 +70,7 @@ fn real_sentences_decode_and_everything_else_is_counted() {
 
 #[test]
 fn our_own_sentences_read_back() {
-    use vehicle::gps::nmea_out::{epoch_sentences, Epoch};
+    use car::gps::nmea_out::{epoch_sentences, Epoch};
     let e = Epoch {
         unix_ms: 1_702_566_000_120,
         latitude_deg: 42.2995,

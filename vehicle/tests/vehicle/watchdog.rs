@@ -3,8 +3,8 @@
 //! leaves it only on fresh input. The alive counter behaves as the DBC says.
 
 use crate::common::{mcity, Bench, Sample, CYCLE_MS};
-use vehicle::can::checksum;
-use vehicle::safety::Mode;
+use car::can::checksum;
+use car::safety::Mode;
 
 const STALE_MS: i64 = 200;
 

@@ -5,14 +5,14 @@
 
 #![allow(dead_code)]
 
+use car::can::CanFrame;
+use car::config::Config;
+use car::head_unit::Recommendation;
+use car::plant::Plant;
+use car::route::Route;
+use car::safety::SafeCommand;
+use car::{CarComputer, CarSetup, CarTime};
 use j2735::{sec_mark_of, Bsm, VrTag};
-use vehicle::can::CanFrame;
-use vehicle::config::Config;
-use vehicle::head_unit::Recommendation;
-use vehicle::plant::Plant;
-use vehicle::route::Route;
-use vehicle::safety::SafeCommand;
-use vehicle::{CarComputer, CarSetup, CarTime};
 
 /// 2023-12-14 15:00:00 UTC, the start of every run.
 pub(crate) const T0_MS: i64 = 1_702_566_000_000;
