@@ -268,16 +268,24 @@ fn a_live_receivers_time_is_the_cars_clock() {
     assert_eq!(s["car_clock"], "gps", "{s}");
     let offset = s["gps_clock_offset_ms"].as_i64().expect("a GPS offset");
     assert!((4900..=5000).contains(&offset), "{s}");
-    // BSMs that came before the first ZDA were judged on the system clock:
-    // the senders' were from the future, the stale kind fresh.
+    // BSMs that came before the first ZDA were judged on the system clock,
+    // 5 s behind the senders': from the future, whichever kind they were.
+    // From the first ZDA on, each kind is told by its age.
     let (fresh, stale, future) = (
         count(&s, "bsm_fresh"),
         count(&s, "bsm_stale"),
         count(&s, "bsm_future"),
     );
     assert!(future <= 4, "GPS time from the first ZDA on: {s}");
-    assert_about(fresh, sent[0], "fresh", &s);
-    assert_about(stale + future, sent[1], "stale", &s);
+    assert_about(fresh + stale + future, sent[0] + sent[1], "all", &s);
+    assert!(
+        fresh <= sent[0] && fresh + future + 2 >= sent[0],
+        "fresh: {s}"
+    );
+    assert!(
+        stale <= sent[1] && stale + future + 2 >= sent[1],
+        "stale: {s}"
+    );
     let p50 = s["bsm_age"]["p50_ms"].as_i64().unwrap();
     assert!((-20..100).contains(&p50), "{s}");
 }
